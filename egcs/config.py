@@ -101,8 +101,10 @@ def _text(where: str, v: Any) -> str:
 def _start_floors(where: str, v: Any) -> tuple[int, ...]:
     if isinstance(v, int) and not isinstance(v, bool):
         return (v,)
-    if isinstance(v, (list, tuple)) and v and all(
-        isinstance(x, int) and not isinstance(x, bool) for x in v
+    if (
+        isinstance(v, (list, tuple))
+        and v
+        and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
     ):
         return tuple(v)
     raise fail(where, "must be a floor number or a list of floor numbers", v)

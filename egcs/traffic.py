@@ -291,9 +291,7 @@ def up_peak(config: Config, rng: np.random.Generator) -> Passengers:
     rate_per_s = population * t.rate_per_5min / 100.0 / 300.0
     times = _poisson_times(rng, rate_per_s, t.start_s, t.start_s + t.duration_s)
     dests = rng.choice(offices, size=len(times))
-    return Passengers.from_columns(
-        times, [lobby] * len(times), dests, _weights(rng, len(times))
-    )
+    return Passengers.from_columns(times, [lobby] * len(times), dests, _weights(rng, len(times)))
 
 
 def uniform(config: Config, rng: np.random.Generator) -> Passengers:

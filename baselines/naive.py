@@ -1,0 +1,110 @@
+"""The seed paper's naïve dispatcher, for one car or a group.
+
+Phase 1 (car empty): head for the nearest floor with a hall call (idle if there is
+none); there, open for one of its (at most two) requested directions, chosen at random.
+Phase 2 (riders aboard): keep travelling in that direction, stopping where a rider wants
+off or a hall call in the same direction waits while there is room, until the car is
+empty; then phase 1 again. With several cars, each empty car claims the floor it heads
+for, so two empty cars never chase the same call.
+
+"Room" means one more nominal passenger (``NOMINAL_PASSENGER_KG``) still fits: a
+dispatcher cannot weigh the people in the hall.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from egcs.sim import Action, BuildingView, CarView, Direction, Phase
+
+#: ISO 8100-1's design mass of one passenger (kg).
+NOMINAL_PASSENGER_KG = 75.0
+
+_OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
+_MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+
+
+def has_room(building: BuildingView, car: CarView) -> bool:
+    """Whether one more nominal passenger fits in ``car``."""
+    return (
+        car.persons < building.capacity_persons
+        and car.load_kg + NOMINAL_PASSENGER_KG <= building.capacity_kg
+    )
+
+
+class NaivePolicy:
+    """The paper's two-phase algorithm, reading the read-only building view."""
+
+    def __init__(self, env: Any, seed: int | None = 0) -> None:
+        self.env = env.unwrapped
+        self.seed = seed
+        self.reset(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(self.seed if seed is None else seed)
+        self.claims: dict[int, int] = {}  # empty car -> the floor it heads for
+
+    def act(self, obs: dict, infos: dict) -> dict[str, int]:
+        building = self.env.building
+        actions = {}
+        for i, agent in enumerate(self.env.possible_agents):
+            car = building.car(i)
+            actions[agent] = int(self.decide(building, car)) if car.deciding else 0
+        return actions
+
+    def decide(self, building: BuildingView, car: CarView) -> Action:
+        if car.persons == 0:
+            return self._phase1(building, car)
+        self.claims.pop(car.index, None)
+        return self._phase2(building, car)
+
+    def _phase1(self, building: BuildingView, car: CarView) -> Action:
+        target = self._nearest_call(building, car)
+        if target is None:
+            self.claims.pop(car.index, None)
+            return Action.IDLE
+        self.claims[car.index] = target
+        if target == car.floor:
+            lit = [d for d in (Direction.UP, Direction.DOWN) if building.hall_call(target, d)]
+            return _OPEN[lit[int(self.rng.integers(len(lit)))] if len(lit) > 1 else lit[0]]
+        heading = Direction.UP if target > car.floor else Direction.DOWN
+        if car.phase == Phase.MOVING and car.motion != heading:
+            return Action.IDLE  # stop at the next floor, then turn round
+        return _MOVE[heading]
+
+    def _nearest_call(self, building: BuildingView, car: CarView) -> int | None:
+        """The nearest floor with a lit hall button that no other empty car has claimed;
+        ties go to the floor ahead of a moving car, then to the lower floor."""
+        claimed = {
+            floor
+            for other, floor in self.claims.items()
+            if other != car.index and building.car(other).persons == 0
+        }
+        best = None
+        for floor, _ in building.hall_calls():
+            if floor in claimed:
+                continue
+            behind = (
+                car.motion != Direction.NONE
+                and (floor - car.floor) * (1 if car.motion == Direction.UP else -1) < 0
+            )
+            key = (abs(floor - car.floor), behind, floor)
+            if best is None or key < best:
+                best = key
+        return None if best is None else best[2]
+
+    def _phase2(self, building: BuildingView, car: CarView) -> Action:
+        sense = car.direction  # the direction it opened for; riders board only that way
+        floor = car.floor
+        if car.phase == Phase.MOVING:
+            wants_off = floor in car.calls
+            pick_up = building.hall_call(floor, sense) and has_room(building, car)
+            if wants_off or pick_up:
+                if floor == building.floors:
+                    return Action.OPEN_DOWN
+                if floor == 1:
+                    return Action.OPEN_UP
+                return _OPEN[sense]
+        return _MOVE[sense]

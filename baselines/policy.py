@@ -1,0 +1,72 @@
+"""The one interface every dispatcher and learner acts through (DESIGN.md §5)."""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+from egcs.config import ConfigError
+from egcs.sim import Action
+
+Observations = dict[str, dict[str, np.ndarray]]
+Infos = dict[str, dict[str, Any]]
+
+
+class Policy(Protocol):
+    """Chooses every car's action from the observations (and, for heuristics, the
+    read-only building view ``env.unwrapped.building``)."""
+
+    def reset(self, seed: int | None = None) -> None: ...
+
+    def act(self, obs: Observations, infos: Infos) -> dict[str, int]: ...
+
+
+class RandomPolicy:
+    """Uniform over each car's legal actions (the action mask); IDLE for busy cars."""
+
+    def __init__(self, env: Any, seed: int | None = 0) -> None:
+        self.seed = seed
+        self.reset(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(self.seed if seed is None else seed)
+
+    def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
+        actions = {}
+        for agent, o in obs.items():
+            legal = np.flatnonzero(o["action_mask"])
+            actions[agent] = int(self.rng.choice(legal)) if len(legal) > 1 else int(Action.IDLE)
+        return actions
+
+
+def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
+    """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher)."""
+    if name == "random":
+        return RandomPolicy(env, seed)
+    if name == "naive":
+        from baselines.naive import NaivePolicy
+
+        return NaivePolicy(env, seed)
+    raise ConfigError(f"policy: unknown policy, expected one of random, naive (got {name!r})")
+
+
+def run_episode(
+    env: Any,
+    policy: Policy,
+    seed: int | None = None,
+    options: dict[str, Any] | None = None,
+    on_step: Any = None,
+) -> dict[str, Any]:
+    """Play one episode to its end and return the DESIGN.md §6 metrics.
+
+    ``seed`` draws the day (and reseeds the policy); ``options`` is passed to ``reset``
+    (e.g. ``{"passengers": "day.csv"}``); ``on_step(env)`` is called after every step.
+    """
+    obs, infos = env.reset(seed=seed, options=options)
+    policy.reset(seed)
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs, infos))
+        if on_step is not None:
+            on_step(env)
+    return env.unwrapped.metrics()

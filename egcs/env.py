@@ -1,0 +1,288 @@
+"""The PettingZoo parallel environment: one agent per car, over :mod:`egcs.sim`."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec
+
+from egcs.config import Config, load_config
+from egcs.metrics import summary
+from egcs.observations import OBSERVATIONS, GlobalState
+from egcs.rewards import REWARDS, CostFunction
+from egcs.sim import Action, BuildingView, Simulator
+from egcs.traffic import Passengers, as_passengers, generate
+
+N_ACTIONS = len(Action)
+
+
+class ElevatorEnv(ParallelEnv):
+    """A group of lift cars serving one building's passengers; each car is an agent.
+
+    ## Description
+    An event-driven simulation of the seed paper's office (one car, 8 floors, a
+    three-peak day) grown to any number of cars, floors and traffic profiles. Time jumps
+    from one decision point to the next: a step ends as soon as any car can choose again.
+    Hall calls are shared by every car. Floors are labelled 1..F; times are seconds.
+
+    ## Actions
+    ``Discrete(5)`` per car: 0 IDLE, 1 OPEN_UP, 2 OPEN_DOWN, 3 UP, 4 DOWN (DESIGN.md §2).
+    A car that is not at a decision point is busy: only IDLE is legal and its action is
+    ignored. A masked action is a no-op flagged ``infos[agent]["illegal_action"]``, or
+    raises ``ValueError`` with ``env.illegal_action: raise``. An action outside the space,
+    or an unknown agent, raises ``ValueError``. A car missing from the dict idles.
+
+    ## Observations
+    ``Dict(observation=Box(float32), action_mask=Box(0, 1, (5,), int8))``; the encoding is
+    ``paper`` or ``group`` (see :mod:`egcs.observations`). ``state()`` is the whole building.
+
+    ## Rewards
+    One team reward, the same for every car: minus the cost the step added, times
+    ``env.reward_scale``. ``system`` (default) counts person-seconds in the building
+    (waiting and riding), ``waiting`` hall waiting only, ``squared_waiting`` Crites &
+    Barto's Σ(w_end² - w_start²) (see :mod:`egcs.rewards`).
+
+    ## Episode End
+    Terminated when every passenger of the day has arrived and been delivered or has
+    abandoned; truncated when the clock reaches ``env.end_s`` or after ``max_cycles``
+    steps. Every car stays alive until that common end.
+
+    ## Infos
+    ``dt`` (seconds the step covered), ``time_s`` (the clock), ``decision`` (this car's
+    action in the step was a real decision), ``deciding`` (it is at a decision point now:
+    its next action counts) and ``illegal_action``.
+
+    ## Arguments
+    - ``config``: a bundled name, a YAML path, a mapping or a :class:`~egcs.config.Config`.
+    - ``render_mode``: ``None``, ``"ansi"`` or ``"rgb_array"``.
+    - ``max_cycles``: truncate after this many steps (``None``: no limit).
+    - ``overrides``: dotted config keys to change, e.g. ``{"building.cars": 2}``.
+    - ``observation``, ``reward``: a name, or a custom observation class / cost function.
+    - ``trace``: keep the simulator's event log (``env.unwrapped.sim.trace``) for plots.
+    """
+
+    metadata = {
+        "name": "elevator_v0",
+        "render_modes": ["ansi", "rgb_array"],
+        "render_fps": 4,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        config: str | Path | Config | Mapping[str, Any] = "paper",
+        render_mode: str | None = None,
+        max_cycles: int | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        observation: str | type | None = None,
+        reward: str | CostFunction | None = None,
+        trace: bool = False,
+    ) -> None:
+        self.config = load_config(config, overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: must be ansi or rgb_array (got {render_mode!r})")
+        if max_cycles is not None and (isinstance(max_cycles, bool) or max_cycles < 1):
+            raise ValueError(f"max_cycles: must be an integer >= 1 or None (got {max_cycles!r})")
+        self.render_mode = render_mode
+        self.max_cycles = max_cycles
+        self.trace = trace
+        self.possible_agents = [f"car_{i}" for i in range(self.config.n_cars)]
+        self.agents: list[str] = []
+        self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
+        observe = observation or self.config.observation
+        observe_class = OBSERVATIONS[observe] if isinstance(observe, str) else observe
+        self.observe = observe_class(self.config)
+        cost = reward or self.config.env.reward
+        self.cost: CostFunction = REWARDS[cost] if isinstance(cost, str) else cost
+        self._state = GlobalState(self.config)
+        self._obs_space = spaces.Dict(
+            {
+                "observation": self.observe.space,
+                "action_mask": spaces.Box(0, 1, (N_ACTIONS,), dtype=np.int8),
+            }
+        )
+        self._action_space = spaces.Discrete(N_ACTIONS)
+        self._rng = np.random.default_rng()
+        self.sim: Simulator | None = None
+        self.building: BuildingView | None = None
+        self.episode_return = 0.0
+        self.steps = 0
+
+    # --- spaces -------------------------------------------------------------------
+
+    @functools.cache  # noqa: B019 - one env, a handful of agents: the PettingZoo idiom
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self._obs_space
+
+    @functools.cache  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._action_space
+
+    @property
+    def state_space(self) -> spaces.Box:
+        return self._state.space
+
+    def state(self) -> np.ndarray:
+        return self._state(self._require_sim())
+
+    # --- the episode ----------------------------------------------------------------
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
+        """Start a day: ``seed`` draws the stream; ``options={"passengers": table_or_path}``
+        replays a given one instead (a :class:`~egcs.traffic.Passengers`, a CSV path or
+        ``(time_s, start, destination, weight_kg)`` rows)."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = options or {}
+        unknown = set(options) - {"passengers"}
+        if unknown:
+            raise ValueError(f"options: unknown key {sorted(unknown)[0]!r} (got {options!r})")
+        if options.get("passengers") is not None:
+            stream = as_passengers(options["passengers"], self.config)
+        else:
+            stream = generate(self.config, self._rng)
+        self.sim = Simulator(self.config, stream, trace=self.trace)
+        self.building = BuildingView(self.sim)
+        self.agents = list(self.possible_agents)
+        self.episode_return = 0.0
+        self.steps = 0
+        self.sim.advance(self.config.env.end_s)  # arrivals at the first instant
+        infos = self._infos(0.0, [False] * len(self.agents), [False] * len(self.agents))
+        return self._observations(), infos
+
+    def step(self, actions: Mapping[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        sim = self._require_sim()
+        if not self.agents:
+            raise ValueError("step: the episode has ended; call reset() first (got a step)")
+        chosen = self._validate(actions)
+        n = len(self.possible_agents)
+        decided, illegal = [False] * n, [False] * n
+        raise_illegal = self.config.env.illegal_action == "raise"
+        for i, action in enumerate(chosen):
+            legal = sim.legal(i)
+            if not legal[action]:
+                if raise_illegal:
+                    agent = self.possible_agents[i]
+                    raise ValueError(
+                        f"actions[{agent!r}]: action {Action(action).name} is masked now "
+                        f"(got {action})"
+                    )
+                illegal[i] = True
+                action = Action.IDLE
+            if sim.cars[i].deciding:
+                sim.act(i, action)
+                decided[i] = True
+        before = self.cost(sim)
+        dt = sim.advance(self.config.env.end_s)
+        reward = -self.config.env.reward_scale * (self.cost(sim) - before)
+        self.episode_return += reward
+        self.steps += 1
+
+        terminated = sim.done
+        truncated = not terminated and (
+            sim.time >= self.config.env.end_s
+            or (self.max_cycles is not None and self.steps >= self.max_cycles)
+        )
+        agents = self.agents
+        obs = self._observations()
+        rewards = dict.fromkeys(agents, reward)
+        terminations = dict.fromkeys(agents, terminated)
+        truncations = dict.fromkeys(agents, truncated)
+        infos = self._infos(dt, decided, illegal)
+        if terminated or truncated:
+            self.agents = []
+        return obs, rewards, terminations, truncations, infos
+
+    def _validate(self, actions: Mapping[str, Any]) -> list[int]:
+        chosen = [int(Action.IDLE)] * len(self.possible_agents)
+        for agent, action in actions.items():
+            i = self._index.get(agent)
+            if i is None:
+                raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
+            try:
+                value = int(action)
+                ok = value == action and 0 <= value < N_ACTIONS
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise ValueError(
+                    f"actions[{agent!r}]: must be an integer in 0..{N_ACTIONS - 1} (got {action!r})"
+                )
+            chosen[i] = value
+        return chosen
+
+    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        sim = self.sim
+        vectors = self.observe(sim)
+        return {
+            agent: {
+                "observation": vectors[i],
+                "action_mask": np.array(sim.legal(i), dtype=np.int8),
+            }
+            for i, agent in enumerate(self.possible_agents)
+        }
+
+    def _infos(self, dt: float, decided: list[bool], illegal: list[bool]) -> dict:
+        sim = self.sim
+        return {
+            agent: {
+                "dt": dt,
+                "time_s": sim.time,
+                "decision": decided[i],
+                "deciding": sim.cars[i].deciding,
+                "illegal_action": illegal[i],
+            }
+            for i, agent in enumerate(self.possible_agents)
+        }
+
+    def _require_sim(self) -> Simulator:
+        if self.sim is None:
+            raise ValueError("env: call reset() before step(), state() or render() (got none)")
+        return self.sim
+
+    # --- results and pictures ---------------------------------------------------------
+
+    def metrics(self) -> dict[str, Any]:
+        """The DESIGN.md §6 summary of the current (or last) episode."""
+        return summary(self._require_sim(), self.episode_return)
+
+    @property
+    def passengers(self) -> Passengers:
+        """The stream of the current episode."""
+        return self._require_sim().passengers
+
+    def render(self) -> str | np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        from egcs import render  # lazy: drawing is never on the stepping path
+
+        sim = self._require_sim()
+        if self.render_mode == "ansi":
+            return render.ansi(sim)
+        return render.rgb_array(sim)
+
+    def close(self) -> None:
+        pass
+
+
+def parallel_env(
+    config: str | Path | Config | Mapping[str, Any] = "paper",
+    render_mode: str | None = None,
+    max_cycles: int | None = None,
+    **kwargs: Any,
+) -> ElevatorEnv:
+    """The parallel environment (``possible_agents``: ``car_0 … car_{n-1}``)."""
+    return ElevatorEnv(config, render_mode=render_mode, max_cycles=max_cycles, **kwargs)
+
+
+def env(config: str | Path | Config | Mapping[str, Any] = "paper", **kwargs: Any):
+    """The AEC view: PettingZoo's ``parallel_to_aec`` of :func:`parallel_env`."""
+    return parallel_to_aec(parallel_env(config, **kwargs))

@@ -1,0 +1,519 @@
+"""The event-driven building simulator (DESIGN.md §2). No PettingZoo here.
+
+Time advances from one event of a time-ordered queue to the next: passenger arrivals,
+cars reaching a decision point, coming to rest, ending a door cycle or waking from idle,
+and passengers giving up. Between events nothing changes but the clock, so the
+person-seconds spent waiting and riding are integrated exactly, event to event.
+
+Protocol: after :meth:`Simulator.advance` returns, :attr:`Simulator.deciding` lists the
+cars at a decision point; give each an action with :meth:`Simulator.act`, then call
+:meth:`Simulator.advance` again. Floors are 1..F; times are seconds of the day.
+"""
+
+from __future__ import annotations
+
+import heapq
+from enum import IntEnum
+from typing import NamedTuple
+
+from egcs.config import Config
+from egcs.kinematics import make_kinematics
+from egcs.traffic import Passengers
+
+
+class Action(IntEnum):
+    """The paper's five actions (see DESIGN.md §2 for their meaning per car state)."""
+
+    IDLE = 0
+    OPEN_UP = 1
+    OPEN_DOWN = 2
+    UP = 3
+    DOWN = 4
+
+
+class Direction(IntEnum):
+    """A car's direction indicator, motion sense or a hall call's direction."""
+
+    NONE = 0
+    UP = 1
+    DOWN = 2
+
+
+class Phase(IntEnum):
+    """What a car is doing. Only a ``STOPPED`` or ``MOVING`` car can be at a decision point."""
+
+    STOPPED = 0  # at rest at ``floor``, doors closed
+    MOVING = 1  # on a run; ``floor`` is the floor its next decision point belongs to
+    BRAKING = 2  # committed to stop at ``floor``
+    DOORS = 3  # door cycle at ``floor``
+
+
+class Status(IntEnum):
+    """Where a passenger is. Every passenger is always exactly one of these."""
+
+    NOT_ARRIVED = 0
+    WAITING = 1
+    RIDING = 2
+    DELIVERED = 3
+    ABANDONED = 4
+
+
+_ARRIVAL, _CAR, _PATIENCE = 0, 1, 2
+_SIGN = (0, 1, -1)  # floor step per Direction
+
+
+class Car:
+    """One car: position, motion, doors, indicator, riders, car-call buttons, load."""
+
+    __slots__ = (
+        "index",
+        "floor",
+        "phase",
+        "motion",
+        "direction",
+        "last_run",
+        "deciding",
+        "asleep",
+        "riders",
+        "calls",
+        "load_kg",
+        "run_start_s",
+        "run_from",
+        "run_floors",
+        "open_on_arrival",
+        "busy_until_s",
+        "token",
+    )
+
+    def __init__(self, index: int, floor: int, floors: int) -> None:
+        self.index = index
+        self.floor = floor
+        self.phase = Phase.STOPPED
+        self.motion = Direction.NONE  # sense of the current run
+        self.direction = Direction.NONE  # the indicator shown to passengers
+        self.last_run = Direction.NONE  # sense of the previous run (for turn time)
+        self.deciding = True
+        self.asleep = False  # chose IDLE while stopped: waits to be woken
+        self.riders: list[int] = []
+        self.calls = [0] * (floors + 1)  # riders bound for each floor (index 1..F)
+        self.load_kg = 0.0
+        self.run_start_s = 0.0  # when the current run left rest (after any turn time)
+        self.run_from = floor
+        self.run_floors = 0  # floors from run_from to ``floor``
+        self.open_on_arrival = Direction.NONE  # braking to open serving this direction
+        self.busy_until_s = 0.0  # end of the current door cycle, braking or turn
+        self.token = 0  # bumps invalidate this car's pending event
+
+    @property
+    def persons(self) -> int:
+        return len(self.riders)
+
+
+class Simulator:
+    """A building of identical cars serving one passenger stream.
+
+    Args:
+        config: the validated building, car, traffic and env settings.
+        passengers: the day's stream (sorted by time, each time >= ``traffic.start_s``).
+        trace: keep a log of ``(time_s, car, floor, what, who)`` for plots and debugging:
+            ``what`` is ``pass`` (a decision point), ``stop``, ``alight`` (``who`` = how
+            many) or ``board`` (``who`` = the passenger).
+    """
+
+    def __init__(self, config: Config, passengers: Passengers, trace: bool = False) -> None:
+        b, c = config.building, config.car
+        self.config = config
+        self.floors = b.floors
+        self.kinematics = make_kinematics(config)
+        self.door_time_s = c.door_time_s
+        self.transfer_time_s = c.transfer_time_s
+        self.turn_time_s = c.turn_time_s
+        self.capacity_kg = c.capacity_kg
+        self.capacity_persons = c.capacity_persons if c.capacity_persons is not None else 1 << 30
+        self.idle_max_s = config.env.idle_max_s
+        self.patience_s = config.traffic.patience_s
+        self.time = config.traffic.start_s
+        self.cars = [Car(i, f, self.floors) for i, f in enumerate(config.start_floors)]
+        self.trace: list[tuple[float, int, int, str, int]] | None = [] if trace else None
+
+        self.passengers = passengers
+        rows = passengers.rows()
+        self.arrival_s = [r[0] for r in rows]
+        self.origin = [r[1] for r in rows]
+        self.destination = [r[2] for r in rows]
+        self.weight_kg = [r[3] for r in rows]
+        n = len(rows)
+        self.status = [Status.NOT_ARRIVED] * n
+        self.car_of = [-1] * n
+        self.board_s = [float("nan")] * n
+        self.alight_s = [float("nan")] * n
+        # queues[direction][floor]: waiting passengers in arrival order
+        self.queues: list[list[list[int]]] = [
+            [],
+            [[] for _ in range(self.floors + 1)],
+            [[] for _ in range(self.floors + 1)],
+        ]
+        self.n_waiting = 0
+        self.n_riding = 0
+        self.n_finished = 0  # delivered or abandoned
+        self._waiting_arrival_sum = 0.0  # Σ arrival_s over waiting passengers
+        #: ∫ (waiting + riding) dt, ∫ waiting dt, and Σ (w_end² - w_start²) so far
+        self.system_person_s = 0.0
+        self.waiting_person_s = 0.0
+        self.squared_wait_s2 = 0.0
+        self.events = 0
+        self.decisions = 0
+
+        self._queue: list[tuple[float, int, int, int, int]] = []
+        self._seq = 0
+        for pid, t in enumerate(self.arrival_s):
+            self._push(t, _ARRIVAL, pid, 0)
+
+    # --- reading the state ----------------------------------------------------------
+
+    @property
+    def deciding(self) -> list[int]:
+        """Indices of the cars at a decision point, waiting for :meth:`act`."""
+        return [car.index for car in self.cars if car.deciding]
+
+    @property
+    def done(self) -> bool:
+        """Every passenger of the stream has arrived and been delivered or has abandoned."""
+        return self.n_finished == len(self.arrival_s)
+
+    def hall_call(self, floor: int, direction: Direction) -> bool:
+        """Whether the hall button for ``direction`` is lit at ``floor``."""
+        return bool(self.queues[direction][floor])
+
+    def legal(self, index: int) -> tuple[bool, bool, bool, bool, bool]:
+        """Which of the five actions car ``index`` may take now (DESIGN.md §2 masks)."""
+        car = self.cars[index]
+        if not car.deciding:
+            return (True, False, False, False, False)
+        top, bottom = car.floor == self.floors, car.floor == 1
+        if car.phase == Phase.MOVING:
+            up = car.motion == Direction.UP and not top
+            down = car.motion == Direction.DOWN and not bottom
+            return (True, not top, not bottom, up, down)
+        return (True, not top, not bottom, not top, not bottom)
+
+    def position(self, index: int) -> float:
+        """Car ``index``'s position as a fractional floor (1..F)."""
+        car = self.cars[index]
+        if car.phase not in (Phase.MOVING, Phase.BRAKING):
+            return float(car.floor)
+        elapsed = max(0.0, self.time - car.run_start_s)  # still turning round: not moved yet
+        covered = self.kinematics.floors_covered(elapsed, car.run_floors)
+        return car.run_from + _SIGN[car.motion] * covered
+
+    # --- taking decisions -----------------------------------------------------------
+
+    def act(self, index: int, action: int) -> None:
+        """Apply a legal action to a deciding car (the env validates and masks first)."""
+        car = self.cars[index]
+        car.deciding = False
+        self.decisions += 1
+        if car.phase == Phase.MOVING:
+            self._act_moving(car, action)
+        else:
+            self._act_stopped(car, action)
+
+    def _act_stopped(self, car: Car, action: int) -> None:
+        if action == Action.IDLE:
+            self._sleep(car)
+        elif action == Action.OPEN_UP:
+            self._open(car, Direction.UP)
+        elif action == Action.OPEN_DOWN:
+            self._open(car, Direction.DOWN)
+        else:
+            sense = Direction.UP if action == Action.UP else Direction.DOWN
+            turn = self.turn_time_s if car.last_run not in (Direction.NONE, sense) else 0.0
+            car.phase = Phase.MOVING
+            car.motion = car.direction = sense
+            car.run_start_s = self.time + turn
+            car.run_from = car.floor
+            car.run_floors = 0
+            self._continue(car)
+
+    def _act_moving(self, car: Car, action: int) -> None:
+        if action in (Action.UP, Action.DOWN):
+            self._continue(car)
+            return
+        if action == Action.OPEN_UP:
+            car.open_on_arrival = Direction.UP
+        elif action == Action.OPEN_DOWN:
+            car.open_on_arrival = Direction.DOWN
+        else:
+            car.open_on_arrival = Direction.NONE
+        rest_at = car.run_start_s + self.kinematics.stop_time(car.run_floors)
+        if rest_at <= self.time:  # constant kinematics: stopping here costs nothing
+            self._come_to_rest(car)
+        else:
+            car.phase = Phase.BRAKING
+            car.busy_until_s = rest_at
+            self._schedule(car, rest_at)
+
+    def _continue(self, car: Car) -> None:
+        """Head for the next floor of the run: its decision point is the next event."""
+        car.run_floors += 1
+        self._schedule(car, car.run_start_s + self.kinematics.decision_time(car.run_floors))
+
+    def _sleep(self, car: Car) -> None:
+        car.asleep = True
+        if not car.riders:
+            car.direction = Direction.NONE
+        self._schedule(car, self.time + self.idle_max_s)
+
+    def _come_to_rest(self, car: Car) -> None:
+        """Arrive at rest at ``floor``: open as committed, else a decision point (1)."""
+        car.phase = Phase.STOPPED
+        car.last_run = car.motion
+        car.motion = Direction.NONE
+        self._log(car, "stop", 0)
+        if car.open_on_arrival != Direction.NONE:
+            self._open(car, car.open_on_arrival)
+            car.open_on_arrival = Direction.NONE
+        else:
+            self._decide(car)
+
+    def _open(self, car: Car, served: Direction) -> None:
+        """Start a door cycle: riders for this floor alight, then waiting passengers going
+        the ``served`` way board in arrival order while both capacities hold."""
+        t, floor = self.time, car.floor
+        car.phase = Phase.DOORS
+        car.direction = served
+        moved = 0
+        if car.calls[floor]:
+            staying = []
+            for pid in car.riders:
+                if self.destination[pid] == floor:
+                    self.status[pid] = Status.DELIVERED
+                    self.alight_s[pid] = t
+                    car.load_kg -= self.weight_kg[pid]
+                    moved += 1
+                else:
+                    staying.append(pid)
+            car.riders = staying
+            car.calls[floor] = 0
+            self.n_riding -= moved
+            self.n_finished += moved
+            if not staying:
+                car.load_kg = 0.0  # no float residue on an empty car
+            self._log(car, "alight", moved)
+        queue = self.queues[served][floor]
+        boarded = 0
+        while boarded < len(queue) and self._fits(car, queue[boarded]):
+            self._board(car, queue[boarded])
+            boarded += 1
+        if boarded:
+            del queue[:boarded]
+        car.busy_until_s = t + self.door_time_s + self.transfer_time_s * (moved + boarded)
+        self._schedule(car, car.busy_until_s)
+
+    def _fits(self, car: Car, pid: int) -> bool:
+        return (
+            len(car.riders) < self.capacity_persons
+            and car.load_kg + self.weight_kg[pid] <= self.capacity_kg
+        )
+
+    def _board(self, car: Car, pid: int) -> None:
+        self.status[pid] = Status.RIDING
+        self.board_s[pid] = self.time
+        self.car_of[pid] = car.index
+        car.riders.append(pid)
+        car.load_kg += self.weight_kg[pid]
+        car.calls[self.destination[pid]] += 1
+        self.n_waiting -= 1
+        self.n_riding += 1
+        self._waiting_arrival_sum -= self.arrival_s[pid]
+        self._log(car, "board", pid)
+
+    # --- the event loop -------------------------------------------------------------
+
+    def advance(self, until: float) -> float:
+        """Run events until a car is at a decision point, everyone is done, or the clock
+        reaches ``until``. Returns the simulated seconds that passed."""
+        start = self.time
+        queue = self._queue
+        while queue and not self.done:
+            t = queue[0][0]
+            if t > until or (t > self.time and any(c.deciding for c in self.cars)):
+                break
+            _, _, kind, a, token = heapq.heappop(queue)
+            if kind == _CAR:
+                car = self.cars[a]
+                if token != car.token:
+                    continue  # superseded
+                self._clock(t)
+                self._car_event(car)
+            elif kind == _ARRIVAL:
+                self._clock(t)
+                self._arrive(a)
+            else:
+                if self.status[a] != Status.WAITING:
+                    continue
+                self._clock(t)
+                self._abandon(a)
+            self.events += 1
+        if not self.done and not any(c.deciding for c in self.cars):
+            self._clock(until)  # nothing more happens before ``until``
+        return self.time - start
+
+    def _clock(self, t: float) -> None:
+        """Move the clock to ``t``, integrating the person-seconds of the interval."""
+        dt = t - self.time
+        if dt > 0:
+            w = self.n_waiting
+            self.waiting_person_s += w * dt
+            self.system_person_s += (w + self.n_riding) * dt
+            if w:
+                self.squared_wait_s2 += dt * (w * (t + self.time) - 2.0 * self._waiting_arrival_sum)
+            self.time = t
+
+    def _car_event(self, car: Car) -> None:
+        phase = car.phase
+        if phase == Phase.MOVING:  # reached the decision point for the next floor
+            car.floor = car.run_from + _SIGN[car.motion] * car.run_floors
+            self._log(car, "pass", 0)
+            self._decide(car)
+        elif phase == Phase.BRAKING:
+            self._come_to_rest(car)
+        else:  # a door cycle ended, or an idle car's wait ran out
+            car.phase = Phase.STOPPED
+            car.asleep = False
+            self._decide(car)
+
+    def _decide(self, car: Car) -> None:
+        """Car reaches a decision point; every idle car wakes with it."""
+        car.deciding = True
+        car.token += 1
+        self._wake_idle()
+
+    def _wake_idle(self) -> None:
+        for car in self.cars:
+            if car.asleep:
+                car.asleep = False
+                car.deciding = True
+                car.token += 1
+
+    def _arrive(self, pid: int) -> None:
+        floor = self.origin[pid]
+        sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
+        self.status[pid] = Status.WAITING
+        self.n_waiting += 1
+        self._waiting_arrival_sum += self.arrival_s[pid]
+        for car in self.cars:  # doors already open here for this direction?
+            if (
+                car.phase == Phase.DOORS
+                and car.floor == floor
+                and car.direction == sense
+                and self._fits(car, pid)
+                and not self.queues[sense][floor]
+            ):
+                self._board(car, pid)
+                car.busy_until_s += self.transfer_time_s
+                self._schedule(car, car.busy_until_s)
+                break
+        else:
+            self.queues[sense][floor].append(pid)
+            if self.patience_s is not None:
+                self._push(self.time + self.patience_s, _PATIENCE, pid, 0)
+        self._wake_idle()
+
+    def _abandon(self, pid: int) -> None:
+        floor = self.origin[pid]
+        sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
+        self.queues[sense][floor].remove(pid)
+        self.status[pid] = Status.ABANDONED
+        self.n_waiting -= 1
+        self.n_finished += 1
+        self._waiting_arrival_sum -= self.arrival_s[pid]
+
+    def _schedule(self, car: Car, t: float) -> None:
+        """Make ``t`` car's one pending event, superseding any earlier one."""
+        car.token += 1
+        self._push(t, _CAR, car.index, car.token)
+
+    def _push(self, t: float, kind: int, a: int, token: int) -> None:
+        self._seq += 1
+        heapq.heappush(self._queue, (t, self._seq, kind, a, token))
+
+    def _log(self, car: Car, what: str, who: int) -> None:
+        if self.trace is not None:
+            self.trace.append((self.time, car.index, car.floor, what, who))
+
+
+class CarView(NamedTuple):
+    """A read-only picture of one car (floors 1..F, kg)."""
+
+    index: int
+    floor: int  # at rest: its floor; moving: the floor of its next decision point
+    position: float  # fractional floor
+    phase: Phase
+    motion: Direction
+    direction: Direction
+    deciding: bool
+    persons: int
+    load_kg: float
+    calls: tuple[int, ...]  # floors its riders are bound for, ascending
+    busy_until_s: float
+
+
+class BuildingView:
+    """A read-only view of a running simulator, for heuristic dispatchers."""
+
+    def __init__(self, sim: Simulator) -> None:
+        self._sim = sim
+        self.floors = sim.floors
+        self.n_cars = len(sim.cars)
+        self.capacity_kg = sim.capacity_kg
+        self.capacity_persons = sim.capacity_persons
+        self.config = sim.config
+        self.kinematics = sim.kinematics
+
+    @property
+    def time(self) -> float:
+        return self._sim.time
+
+    def car(self, index: int) -> CarView:
+        sim, car = self._sim, self._sim.cars[index]
+        return CarView(
+            index=index,
+            floor=car.floor,
+            position=sim.position(index),
+            phase=car.phase,
+            motion=car.motion,
+            direction=car.direction,
+            deciding=car.deciding,
+            persons=len(car.riders),
+            load_kg=car.load_kg,
+            calls=tuple(f for f in range(1, sim.floors + 1) if car.calls[f]),
+            busy_until_s=car.busy_until_s,
+        )
+
+    def cars(self) -> list[CarView]:
+        return [self.car(i) for i in range(self.n_cars)]
+
+    def hall_call(self, floor: int, direction: Direction) -> bool:
+        return self._sim.hall_call(floor, direction)
+
+    def hall_calls(self) -> list[tuple[int, Direction]]:
+        """Every lit hall button as ``(floor, direction)``, ascending by floor."""
+        queues = self._sim.queues
+        return [
+            (f, d)
+            for f in range(1, self.floors + 1)
+            for d in (Direction.UP, Direction.DOWN)
+            if queues[d][f]
+        ]
+
+    def waiting(self, floor: int, direction: Direction) -> int:
+        return len(self._sim.queues[direction][floor])
+
+    def oldest_wait_s(self, floor: int, direction: Direction) -> float:
+        """How long the first passenger in this hall queue has waited (0 if none)."""
+        queue = self._sim.queues[direction][floor]
+        return self._sim.time - self._sim.arrival_s[queue[0]] if queue else 0.0
+
+    def legal(self, index: int) -> tuple[bool, bool, bool, bool, bool]:
+        return self._sim.legal(index)
