@@ -141,10 +141,7 @@ class ElevatorEnv(ParallelEnv):
         ``(time_s, start, destination, weight_kg)`` rows)."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        options = options or {}
-        unknown = set(options) - {"passengers"}
-        if unknown:
-            raise ValueError(f"options: unknown key {sorted(unknown)[0]!r} (got {options!r})")
+        options = options or {}  # other keys are ignored, as PettingZoo's API test expects
         if options.get("passengers") is not None:
             stream = as_passengers(options["passengers"], self.config)
         else:

@@ -1,0 +1,177 @@
+"""The ``egcs`` command: ``simulate``, ``traffic`` and ``configs``.
+
+User mistakes print one line, ``error: <where>: <what> (got <value>)``, and exit 2.
+Heavy modules are imported only by the commands that need them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from egcs.config import ConfigError, bundled_configs, load_config, parse_assignment
+
+PAPER_LOG = (
+    ("Number of Events", "events", "{:d}"),
+    ("Number of Decisions", "decisions", "{:d}"),
+    ("Number of Passengers", "passengers", "{:d}"),
+    ("Number of People Moved", "delivered", "{:d}"),
+    ("Abandoned", "abandoned", "{:d}"),
+    ("Undelivered", "undelivered", "{:d}"),
+    ("Mean Total Time", "mean_total_s", "{:.2f} s"),
+    ("Median Total Time", "median_total_s", "{:.2f} s"),
+    ("Max Total Time", "max_total_s", "{:.2f} s"),
+    ("Sum Total Time", "sum_total_s", "{:.2f} s"),
+    ("Mean Wait Time", "mean_wait_s", "{:.2f} s"),
+    ("95th Percentile Wait", "p95_wait_s", "{:.2f} s"),
+    ("Max Wait Time", "max_wait_s", "{:.2f} s"),
+    ("Mean Squared Wait", "mean_squared_wait_s2", "{:.1f} s^2"),
+    ("Waits Over 60 s", "pct_wait_over_60s", "{:.2f} %"),
+    ("Mean Ride Time", "mean_ride_s", "{:.2f} s"),
+    ("Episode Return", "episode_return", "{:.2f}"),
+    ("Simulation End", "sim_end_s", "{:.1f} s"),
+)
+
+
+def _overrides(assignments: Sequence[str] | None) -> dict[str, Any]:
+    return dict(parse_assignment(text) for text in assignments or ())
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def format_metrics(metrics: dict[str, Any]) -> str:
+    """The paper's log fields, one per line."""
+    width = max(len(label) for label, _, _ in PAPER_LOG)
+    lines = []
+    for label, key, fmt in PAPER_LOG:
+        value = metrics[key]
+        text = "n/a" if isinstance(value, float) and math.isnan(value) else fmt.format(value)
+        lines.append(f"{label + ':':<{width + 1}} {text}")
+    return "\n".join(lines)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    import egcs
+    from baselines import make_policy, run_episode
+
+    env = egcs.parallel_env(
+        load_config(args.config, _overrides(args.set)), render_mode=args.render
+    )
+    policy = make_policy(args.policy, env, seed=args.seed)
+    options = {"passengers": args.passengers} if args.passengers else None
+    frames = sys.stderr if args.json else sys.stdout
+
+    def show(e: Any) -> None:
+        print(e.render(), end="\n\n", file=frames)
+
+    metrics = run_episode(
+        env, policy, seed=args.seed, options=options, on_step=show if args.render else None
+    )
+    if args.records:
+        from egcs.metrics import write_records
+
+        try:
+            write_records(env.sim, args.records)
+        except OSError as exc:
+            raise ConfigError(
+                f"--records: cannot write file: {exc.strerror} (got {args.records!r})"
+            ) from None
+    if args.json:
+        print(json.dumps(_json_safe(metrics)))
+    else:
+        cfg = env.config
+        print(
+            f"egcs simulate: config {cfg.name} ({cfg.building.floors} floors, "
+            f"{cfg.n_cars} car{'s' * (cfg.n_cars > 1)}), policy {args.policy}, seed {args.seed}"
+        )
+        print(format_metrics(metrics))
+    return 0
+
+
+def cmd_traffic(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from egcs.traffic import generate
+
+    cfg = load_config(args.config, _overrides(args.set))
+    stream = generate(cfg, np.random.default_rng(args.seed))
+    try:
+        stream.to_csv(args.out)
+    except OSError as exc:
+        raise ConfigError(f"--out: cannot write file: {exc.strerror} (got {args.out!r})") from None
+    print(f"wrote {len(stream)} passengers to {args.out}")
+    return 0
+
+
+def cmd_configs(args: argparse.Namespace) -> int:
+    for name, path in bundled_configs().items():
+        cfg = load_config(path)
+        b, c, t = cfg.building, cfg.car, cfg.traffic
+        print(
+            f"{name:<14} {b.floors} floors, {b.cars} car{'s' * (b.cars > 1)}, "
+            f"{c.kinematics} kinematics, {t.profile} traffic, {cfg.observation} observation, "
+            f"{cfg.env.reward} reward"
+        )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="egcs", description="Elevator group control: simulate, generate traffic, list configs."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def config_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--config", default="paper", help="bundled config name or YAML path")
+        p.add_argument(
+            "--set",
+            action="append",
+            metavar="KEY=VALUE",
+            help="override a config key, e.g. building.cars=4 (repeatable)",
+        )
+        p.add_argument("--seed", type=int, default=0, help="seed of the day's passenger stream")
+
+    p = sub.add_parser("simulate", help="run one day with a dispatcher and print its metrics")
+    config_args(p)
+    p.add_argument("--policy", default="naive", help="random | naive")
+    p.add_argument("--passengers", help="replay this CSV stream instead of drawing one")
+    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    p.add_argument("--records", help="write one row per passenger to this CSV file")
+    p.add_argument("--render", choices=["ansi"], help="print a text picture at every step")
+    p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")
+    config_args(p)
+    p.add_argument("--out", required=True, help="CSV file to write")
+    p.set_defaults(run=cmd_traffic)
+
+    p = sub.add_parser("configs", help="list the bundled configs")
+    p.set_defaults(run=cmd_configs)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
