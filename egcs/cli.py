@@ -66,9 +66,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     import egcs
     from baselines import make_policy, run_episode
 
-    env = egcs.parallel_env(
-        load_config(args.config, _overrides(args.set)), render_mode=args.render
-    )
+    env = egcs.parallel_env(load_config(args.config, _overrides(args.set)), render_mode=args.render)
     policy = make_policy(args.policy, env, seed=args.seed)
     options = {"passengers": args.passengers} if args.passengers else None
     frames = sys.stderr if args.json else sys.stdout

@@ -116,8 +116,8 @@ class Simulator:
         config: the validated building, car, traffic and env settings.
         passengers: the day's stream (sorted by time, each time >= ``traffic.start_s``).
         trace: keep a log of ``(time_s, car, floor, what, who)`` for plots and debugging:
-            ``what`` is ``pass`` (a decision point), ``stop``, ``alight`` (``who`` = how
-            many) or ``board`` (``who`` = the passenger).
+            ``what`` is ``pass`` (a decision point), ``stop``, ``alight`` or ``board``
+            (``who`` is the passenger; 0 otherwise).
     """
 
     def __init__(self, config: Config, passengers: Passengers, trace: bool = False) -> None:
@@ -291,6 +291,7 @@ class Simulator:
                     self.alight_s[pid] = t
                     car.load_kg -= self.weight_kg[pid]
                     moved += 1
+                    self._log(car, "alight", pid)
                 else:
                     staying.append(pid)
             car.riders = staying
@@ -299,7 +300,6 @@ class Simulator:
             self.n_finished += moved
             if not staying:
                 car.load_kg = 0.0  # no float residue on an empty car
-            self._log(car, "alight", moved)
         queue = self.queues[served][floor]
         boarded = 0
         while boarded < len(queue) and self._fits(car, queue[boarded]):

@@ -1,0 +1,211 @@
+"""The PettingZoo API: PettingZoo's own tests on several buildings, and ours."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+
+import egcs
+from baselines import RandomPolicy
+from egcs.sim import Action
+
+SMALL_DAY = {"traffic.profile": "uniform", "traffic.rate_per_s": 0.05, "traffic.duration_s": 600}
+BUILDINGS = {
+    "one_car": {},
+    "two_cars_two_floors": {"building.cars": 2, "building.floors": 2},
+    "four_cars_twenty_floors_trapezoid": {
+        "building.cars": 4,
+        "building.floors": 20,
+        "car.kinematics": "trapezoid",
+        "car.speed_mps": 2.5,
+        "car.accel_mps2": 1.0,
+    },
+    "two_cars_group_persons": {
+        "building.cars": 2,
+        "env.observation": "group",
+        "car.capacity_persons": 4,
+        "car.transfer_time_s": 1.0,
+    },
+}
+
+
+def make(name: str, **kwargs):
+    return egcs.parallel_env("paper", overrides={**SMALL_DAY, **BUILDINGS[name]}, **kwargs)
+
+
+@pytest.mark.parametrize("name", sorted(BUILDINGS))
+def test_pettingzoo_parallel_api(name):
+    parallel_api_test(make(name), num_cycles=400)
+
+
+@pytest.mark.parametrize("name", sorted(BUILDINGS))
+def test_pettingzoo_aec_api(name):
+    api_test(egcs.env(config="paper", overrides={**SMALL_DAY, **BUILDINGS[name]}), num_cycles=200)
+
+
+def test_pettingzoo_seed_test():
+    parallel_seed_test(lambda: make("four_cars_twenty_floors_trapezoid"))
+
+
+@pytest.mark.parametrize("config", ["paper", "office_4car", "crites_barto", "heavy_day", "up_peak"])
+def test_bundled_configs_step_within_their_spaces(config):
+    env = egcs.parallel_env(config, max_cycles=300)
+    obs, _ = env.reset(seed=1)
+    policy = RandomPolicy(env, seed=1)
+    while env.agents:
+        for agent, o in obs.items():
+            assert env.observation_space(agent).contains(o), agent
+        obs, *_ = env.step(policy.act(obs, {}))
+    assert env.state_space.contains(env.state())
+
+
+def play(env, seed: int) -> list:
+    """Every observation, reward, flag and info of one whole episode."""
+    obs, infos = env.reset(seed=seed)
+    policy = RandomPolicy(env, seed=seed)
+    log = [(obs, infos)]
+    while env.agents:
+        out = env.step(policy.act(obs, infos))
+        obs, infos = out[0], out[4]
+        log.append(out)
+    return log
+
+
+def same(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and np.array_equal(a, b)
+    return a == b
+
+
+@pytest.mark.parametrize("name", ["two_cars_group_persons", "four_cars_twenty_floors_trapezoid"])
+def test_same_seed_same_episode_step_for_step(name):
+    first, second = play(make(name), seed=7), play(make(name), seed=7)
+    assert len(first) > 50
+    assert same(first, second)
+    third = play(make(name), seed=8)
+    assert not same(first, third)
+
+
+def test_spaces_are_cached_and_shared():
+    env = make("two_cars_group_persons")
+    assert env.observation_space("car_0") is env.observation_space("car_0")
+    assert env.action_space("car_1") is env.action_space("car_1")
+    assert env.action_space("car_0") == gymnasium.spaces.Discrete(5)
+    mask = env.observation_space("car_0")["action_mask"]
+    assert mask.shape == (5,) and mask.dtype == np.int8
+
+
+def test_paper_observation_is_the_papers_encoding():
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0, options={"passengers": [(27000.0, 3, 1, 80.0), (27000.0, 5, 7, 70.0)]})
+    obs, *_ = env.step({"car_0": Action.UP})  # to floor 2
+    vec = obs["car_0"]["observation"]
+    assert vec.shape == (3 + 3 * 8,) and vec.dtype == np.float32
+    assert list(vec[:3]) == [1500.0, 0.0, 2.0]
+    assert list(vec[3:11]) == [0.0] * 8  # car buttons
+    assert list(vec[11:19]) == [0, 0, 0, 0, 1, 0, 0, 0]  # up hall buttons
+    assert list(vec[19:27]) == [0, 0, 1, 0, 0, 0, 0, 0]  # down hall buttons
+
+
+def test_masks_follow_the_contract():
+    env = egcs.parallel_env("paper")
+    obs, _ = env.reset(seed=0, options={"passengers": [(27000.0, 1, 8, 80.0)]})
+    assert list(obs["car_0"]["action_mask"]) == [1, 1, 0, 1, 0]  # bottom floor, at rest
+    obs, _, _, _, infos = env.step({"car_0": Action.OPEN_UP})
+    assert list(obs["car_0"]["action_mask"]) == [1, 1, 0, 1, 0]  # door cycle ended
+    assert infos["car_0"]["dt"] == 15.0 and infos["car_0"]["decision"]
+    obs, _, _, _, infos = env.step({"car_0": Action.UP})
+    assert list(obs["car_0"]["action_mask"]) == [1, 1, 1, 1, 0]  # moving up, at floor 2
+    assert infos["car_0"]["dt"] == 5.0
+
+
+def test_moving_car_masks_and_busy_cars():
+    env = make("two_cars_two_floors")
+    obs, _ = env.reset(seed=0, options={"passengers": [(27000.0, 1, 2, 80.0)]})
+    obs, _, _, _, infos = env.step({"car_0": Action.UP, "car_1": Action.IDLE})
+    # car_0 reached the top floor moving up: it may only stop (IDLE) or open serving down.
+    assert list(obs["car_0"]["action_mask"]) == [1, 0, 1, 0, 0]
+    assert infos["car_0"]["deciding"]
+
+
+def test_illegal_action_is_a_flagged_noop_or_raises():
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0)
+    _, _, _, _, infos = env.step({"car_0": Action.DOWN})  # at the bottom floor
+    assert infos["car_0"]["illegal_action"] is True
+    strict = egcs.parallel_env("paper", overrides={"env.illegal_action": "raise"})
+    strict.reset(seed=0)
+    with pytest.raises(ValueError, match="car_0"):
+        strict.step({"car_0": Action.DOWN})
+
+
+@pytest.mark.parametrize("bad", [5, -1, 2.5, "up", None])
+def test_action_outside_the_space_raises(bad):
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"car_0.*got"):
+        env.step({"car_0": bad})
+
+
+def test_unknown_agent_raises():
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="car_7"):
+        env.step({"car_7": 0})
+
+
+def test_a_passenger_at_an_idle_cars_floor_gets_a_decision_at_once():
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0, options={"passengers": [(27003.5, 1, 4, 80.0)]})
+    _, _, _, _, infos = env.step({"car_0": Action.IDLE})
+    assert infos["car_0"]["time_s"] == 27003.5 and infos["car_0"]["deciding"]
+
+
+def test_truncation_at_end_s_and_max_cycles_keep_all_cars_to_the_end():
+    env = egcs.parallel_env("office_4car", overrides={"env.end_s": 27600})
+    obs, _ = env.reset(seed=0)
+    policy = RandomPolicy(env, seed=0)
+    while env.agents:
+        obs, _, terms, truncs, infos = env.step(policy.act(obs, {}))
+        assert len(terms) == 4
+    assert all(truncs.values()) and not any(terms.values())
+    assert infos["car_0"]["time_s"] == 27600.0
+    m = env.metrics()
+    assert m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"]
+    assert m["undelivered"] > 0
+
+    short = egcs.parallel_env("paper", max_cycles=5)
+    short.reset(seed=0)
+    steps = 0
+    while short.agents:
+        short.step({"car_0": 0})
+        steps += 1
+    assert steps == 5
+
+
+def test_render_ansi_and_rgb_array():
+    env = make("two_cars_group_persons", render_mode="ansi")
+    env.reset(seed=0)
+    env.step({"car_0": 3, "car_1": 0})
+    text = env.render()
+    assert "car_0" in text and "car_1" in text and text.count("\n") == 8 + 1
+    img = make("two_cars_group_persons", render_mode="rgb_array")
+    img.reset(seed=0)
+    frame = img.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+
+
+def test_gymnasium_single_agent_view():
+    env = gymnasium.make("egcs/Elevator-v0", config="paper", max_cycles=200)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert "action_mask" in obs and "dt" in info
+    with pytest.raises(egcs.ConfigError, match="building.cars"):
+        gymnasium.make("egcs/Elevator-v0", config="office_4car")
