@@ -1,0 +1,133 @@
+"""The egcs command: output, JSON, records, CSV streams and one-line errors (exit 2)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from egcs.cli import main
+
+
+def egcs(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "egcs.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_simulate_prints_the_papers_log(capsys):
+    assert main(["simulate", "--config", "paper", "--policy", "naive", "--seed", "0"]) == 0
+    out = capsys.readouterr().out
+    for field in (
+        "Number of Events",
+        "Number of People Moved",
+        "Mean Total Time",
+        "Median Total Time",
+        "Max Total Time",
+        "Sum Total Time",
+        "Mean Wait Time",
+    ):
+        assert field in out
+
+
+def test_simulate_json_records_and_replayed_passengers(tmp_path, capsys):
+    day = tmp_path / "day.csv"
+    assert main(["traffic", "--config", "paper", "--seed", "4", "--out", str(day)]) == 0
+    capsys.readouterr()
+    records = tmp_path / "records.csv"
+    args = [
+        "simulate",
+        "--passengers",
+        str(day),
+        "--seed",
+        "4",
+        "--json",
+        "--records",
+        str(records),
+    ]
+    assert main(args) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert main(["simulate", "--seed", "4", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == metrics  # the same day, replayed
+    with open(records) as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == [
+        "id",
+        "time_s",
+        "start_floor",
+        "destination_floor",
+        "weight_kg",
+        "status",
+        "car",
+        "board_s",
+        "alight_s",
+        "wait_s",
+        "total_s",
+    ]
+    assert len(rows) == metrics["passengers"]
+    assert sum(r["status"] == "delivered" for r in rows) == metrics["delivered"]
+    total = sum(float(r["total_s"]) for r in rows if r["status"] == "delivered")
+    assert total == pytest.approx(metrics["sum_total_s"])
+
+
+def test_set_overrides_and_render(capsys):
+    args = ["simulate", "--set", "building.cars=2", "--set", "env.end_s=27300", "--json"]
+    assert main([*args, "--render", "ansi"]) == 0
+    captured = capsys.readouterr()
+    metrics = json.loads(captured.out)
+    assert metrics["sim_end_s"] == 27300.0
+    assert "car_1" in captured.err  # frames go to stderr when stdout carries the JSON
+
+
+def test_configs_lists_every_bundled_config(capsys):
+    assert main(["configs"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in out] == [
+        "crites_barto",
+        "heavy_day",
+        "office_4car",
+        "paper",
+        "up_peak",
+    ]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--set", "building.floors=1"], "error: building.floors: must be an integer >= 2 (got 1)"),
+        (
+            ["--set", "building.flors=3"],
+            "error: building.flors: unknown key, did you mean 'floors'?",
+        ),
+        (["--set", "nonsense"], "error: --set: must look like section.key=value"),
+        (["--config", "nope"], "error: config: no such bundled config or file"),
+        (["--policy", "smart"], "error: policy: unknown policy"),
+        (["--passengers", "/no/such.csv"], "error: traffic.path: cannot read file"),
+    ],
+)
+def test_user_mistakes_exit_2_with_one_line(args, message):
+    result = egcs("simulate", *args)
+    assert result.returncode == 2
+    assert result.stderr.strip() == result.stderr.strip().splitlines()[0]  # one line
+    assert result.stderr.startswith(message)
+    assert "Traceback" not in result.stderr
+
+
+def test_bad_csv_row_exits_2_naming_the_line(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,start_floor,destination_floor,weight_kg\n27000,1,2,80\n27001,2,2,80\n")
+    result = egcs("simulate", "--passengers", str(bad))
+    assert result.returncode == 2
+    assert "line 3: start_floor and destination_floor must differ (got 2)" in result.stderr
+
+
+def test_simulate_does_not_import_torch_or_matplotlib():
+    code = (
+        "import sys; from egcs.cli import main; main(['simulate']); "
+        "print('torch' in sys.modules, 'matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "False False"
