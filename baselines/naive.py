@@ -50,8 +50,8 @@ class NaivePolicy:
         building = self.env.building
         actions = {}
         for i, agent in enumerate(self.env.possible_agents):
-            car = building.car(i)
-            actions[agent] = int(self.decide(building, car)) if car.deciding else 0
+            deciding = building.deciding(i)
+            actions[agent] = int(self.decide(building, building.car(i))) if deciding else 0
         return actions
 
     def decide(self, building: BuildingView, car: CarView) -> Action:
@@ -80,7 +80,7 @@ class NaivePolicy:
         claimed = {
             floor
             for other, floor in self.claims.items()
-            if other != car.index and building.car(other).persons == 0
+            if other != car.index and building.persons(other) == 0
         }
         best = None
         for floor, _ in building.hall_calls():

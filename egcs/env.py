@@ -219,11 +219,9 @@ class ElevatorEnv(ParallelEnv):
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         sim = self.sim
         vectors = self.observe(sim)
+        masks = np.array([sim.legal(i) for i in range(len(vectors))], dtype=np.int8)
         return {
-            agent: {
-                "observation": vectors[i],
-                "action_mask": np.array(sim.legal(i), dtype=np.int8),
-            }
+            agent: {"observation": vectors[i], "action_mask": masks[i]}
             for i, agent in enumerate(self.possible_agents)
         }
 

@@ -43,23 +43,20 @@ AGE_SCALE_S = 300.0
 DAY_S = 86400.0
 
 
-def hall_buttons(sim: Simulator) -> tuple[list[float], list[float]]:
-    """The up and down hall buttons, 0/1 for floors 1..F."""
+def hall_buttons(sim: Simulator) -> list[float]:
+    """The up then the down hall buttons, 0/1 for floors 1..F (2F values)."""
     up, down = sim.queues[Direction.UP], sim.queues[Direction.DOWN]
-    return (
-        [1.0 if q else 0.0 for q in up[1:]],
-        [1.0 if q else 0.0 for q in down[1:]],
-    )
+    return [1.0 if q else 0.0 for q in up[1:]] + [1.0 if q else 0.0 for q in down[1:]]
 
 
-def hall_ages(sim: Simulator) -> tuple[list[float], list[float]]:
-    """Age of the oldest waiter per floor and direction, / AGE_SCALE_S and capped at 1."""
+def hall_ages(sim: Simulator) -> list[float]:
+    """Age of the oldest waiter per floor, up then down, / AGE_SCALE_S and capped at 1."""
     t, arrival = sim.time, sim.arrival_s
-
-    def ages(queues: list[list[int]]) -> list[float]:
-        return [min((t - arrival[q[0]]) / AGE_SCALE_S, 1.0) if q else 0.0 for q in queues[1:]]
-
-    return ages(sim.queues[Direction.UP]), ages(sim.queues[Direction.DOWN])
+    return [
+        min((t - arrival[q[0]]) / AGE_SCALE_S, 1.0) if q else 0.0
+        for d in (Direction.UP, Direction.DOWN)
+        for q in sim.queues[d][1:]
+    ]
 
 
 def car_buttons(sim: Simulator, index: int) -> list[float]:
@@ -88,31 +85,30 @@ class PaperObservation:
         high[:3] = (cap, cap, floors)
         self.space = spaces.Box(low, high, dtype=np.float32)
         self.capacity_kg = cap
+        self.own = 3 + floors
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
-        up, down = hall_buttons(sim)
-        return [
-            np.array(
-                [self.capacity_kg, min(car.load_kg, self.capacity_kg), sim.position(i)]
-                + car_buttons(sim, i)
-                + up
-                + down,
-                dtype=np.float32,
-            )
+        cap = self.capacity_kg
+        out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
+        out[:, : self.own] = [
+            [cap, min(car.load_kg, cap), sim.position(i)] + car_buttons(sim, i)
             for i, car in enumerate(sim.cars)
         ]
+        out[:, self.own :] = hall_buttons(sim)
+        return list(out)
 
 
 class GroupObservation:
     """Normalised per-car features plus what a car needs to cooperate (see module doc)."""
 
+    OWN = ("position", "indicator_up", "indicator_down", "moving_up", "moving_down")
+    OWN += ("doors_open", "load", "deciding")
+
     def __init__(self, config: Config) -> None:
         floors, n = config.building.floors, config.building.cars
-        own = ["position", "indicator_up", "indicator_down", "moving_up", "moving_down"]
-        own += ["doors_open", "load", "deciding"]
         per_floor = ("car_call", "hall_up", "hall_down", "hall_up_age", "hall_down_age")
         self.layout = (
-            own
+            list(self.OWN)
             + [f"{name}_{k}" for name in per_floor for k in range(1, floors + 1)]
             + [f"other_{j}_{x}" for j in range(1, n) for x in ("position", "up", "down")]
             + ["clock_sin", "clock_cos"]
@@ -122,56 +118,58 @@ class GroupObservation:
         self.space = spaces.Box(low, np.ones(len(self.layout), dtype=np.float32))
         self.capacity_kg = config.car.capacity_kg
         self.span = floors - 1
+        self.own = len(self.OWN) + floors  # own features and car buttons
+        self.hall = self.own + 4 * floors
+        # others[i] lists the other cars in index order after car i
+        self.others = (np.arange(n)[:, None] + np.arange(1, n)[None, :]) % n
 
-    def _car(self, sim: Simulator, i: int) -> list[float]:
-        car = sim.cars[i]
-        return [
-            (sim.position(i) - 1.0) / self.span,
-            1.0 if car.direction == Direction.UP else 0.0,
-            1.0 if car.direction == Direction.DOWN else 0.0,
-        ]
+    def cars(self, sim: Simulator) -> list[list[float]]:
+        """Each car's own features followed by its car buttons."""
+        rows = []
+        for i, car in enumerate(sim.cars):
+            rows.append(
+                [
+                    (sim.position(i) - 1.0) / self.span,
+                    1.0 if car.direction == Direction.UP else 0.0,
+                    1.0 if car.direction == Direction.DOWN else 0.0,
+                    1.0 if car.motion == Direction.UP else 0.0,
+                    1.0 if car.motion == Direction.DOWN else 0.0,
+                    1.0 if car.phase == Phase.DOORS else 0.0,
+                    min(car.load_kg / self.capacity_kg, 1.0),
+                    1.0 if car.deciding else 0.0,
+                ]
+                + car_buttons(sim, i)
+            )
+        return rows
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
-        up, down = hall_buttons(sim)
-        up_age, down_age = hall_ages(sim)
-        shared = up + down + up_age + down_age
-        cars = [self._car(sim, i) for i in range(len(sim.cars))]
-        tail = clock(sim)
-        out = []
-        for i, car in enumerate(sim.cars):
-            others = [x for j in range(i + 1, i + len(cars)) for x in cars[j % len(cars)]]
-            features = cars[i] + [
-                1.0 if car.motion == Direction.UP else 0.0,
-                1.0 if car.motion == Direction.DOWN else 0.0,
-                1.0 if car.phase == Phase.DOORS else 0.0,
-                min(car.load_kg / self.capacity_kg, 1.0),
-                1.0 if car.deciding else 0.0,
-            ]
-            out.append(
-                np.array(features + car_buttons(sim, i) + shared + others + tail, dtype=np.float32)
-            )
-        return out
+        out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
+        out[:, : self.own] = self.cars(sim)
+        out[:, self.own : self.hall] = hall_buttons(sim) + hall_ages(sim)
+        if self.others.shape[1]:
+            out[:, self.hall : -2] = out[self.others, :3].reshape(len(out), -1)
+        out[:, -2:] = clock(sim)
+        return list(out)
 
 
 class GlobalState:
-    """The whole building for centralised learners: every car's group features, then the
-    hall buttons, their ages and the clock."""
+    """The whole building for centralised learners: every car's own ``group`` features
+    and car buttons, then the hall buttons, their ages and the clock."""
 
     def __init__(self, config: Config) -> None:
         self.group = GroupObservation(config)
-        floors, n = config.building.floors, config.building.cars
-        per_car = 8 + floors
-        size = n * per_car + 4 * floors + 2
+        self.cars_size = config.building.cars * self.group.own
+        size = self.cars_size + 4 * config.building.floors + 2
         low = np.zeros(size, dtype=np.float32)
         low[-2:] = -1.0
         self.space = spaces.Box(low, np.ones(size, dtype=np.float32))
-        self.per_car, self.floors = per_car, floors
 
     def __call__(self, sim: Simulator) -> np.ndarray:
-        views = self.group(sim)
-        parts = [v[: self.per_car] for v in views]
-        shared = views[0][self.per_car : self.per_car + 4 * self.floors]
-        return np.concatenate(parts + [shared, views[0][-2:]]).astype(np.float32)
+        state = np.empty(self.space.shape, dtype=np.float32)
+        state[: self.cars_size] = np.ravel(self.group.cars(sim))
+        state[self.cars_size : -2] = hall_buttons(sim) + hall_ages(sim)
+        state[-2:] = clock(sim)
+        return state
 
 
 OBSERVATIONS = {"paper": PaperObservation, "group": GroupObservation}

@@ -163,6 +163,8 @@ class Simulator:
         self.squared_wait_s2 = 0.0
         self.events = 0
         self.decisions = 0
+        self.n_deciding = len(self.cars)  # every car starts at rest: a decision point
+        self.n_asleep = 0
 
         self._queue: list[tuple[float, int, int, int, int]] = []
         self._seq = 0
@@ -212,6 +214,7 @@ class Simulator:
         """Apply a legal action to a deciding car (the env validates and masks first)."""
         car = self.cars[index]
         car.deciding = False
+        self.n_deciding -= 1
         self.decisions += 1
         if car.phase == Phase.MOVING:
             self._act_moving(car, action)
@@ -260,6 +263,7 @@ class Simulator:
 
     def _sleep(self, car: Car) -> None:
         car.asleep = True
+        self.n_asleep += 1
         if not car.riders:
             car.direction = Direction.NONE
         self._schedule(car, self.time + self.idle_max_s)
@@ -337,7 +341,7 @@ class Simulator:
         queue = self._queue
         while queue and not self.done:
             t = queue[0][0]
-            if t > until or (t > self.time and any(c.deciding for c in self.cars)):
+            if t > until or (t > self.time and self.n_deciding):
                 break
             _, _, kind, a, token = heapq.heappop(queue)
             if kind == _CAR:
@@ -355,7 +359,7 @@ class Simulator:
                 self._clock(t)
                 self._abandon(a)
             self.events += 1
-        if not self.done and not any(c.deciding for c in self.cars):
+        if not self.done and not self.n_deciding:
             self._clock(until)  # nothing more happens before ``until``
         return self.time - start
 
@@ -380,21 +384,27 @@ class Simulator:
             self._come_to_rest(car)
         else:  # a door cycle ended, or an idle car's wait ran out
             car.phase = Phase.STOPPED
-            car.asleep = False
+            if car.asleep:
+                car.asleep = False
+                self.n_asleep -= 1
             self._decide(car)
 
     def _decide(self, car: Car) -> None:
         """Car reaches a decision point; every idle car wakes with it."""
         car.deciding = True
         car.token += 1
+        self.n_deciding += 1
         self._wake_idle()
 
     def _wake_idle(self) -> None:
-        for car in self.cars:
-            if car.asleep:
-                car.asleep = False
-                car.deciding = True
-                car.token += 1
+        if self.n_asleep:
+            for car in self.cars:
+                if car.asleep:
+                    car.asleep = False
+                    car.deciding = True
+                    car.token += 1
+            self.n_deciding += self.n_asleep
+            self.n_asleep = 0
 
     def _arrive(self, pid: int) -> None:
         floor = self.origin[pid]
@@ -487,12 +497,20 @@ class BuildingView:
             deciding=car.deciding,
             persons=len(car.riders),
             load_kg=car.load_kg,
-            calls=tuple(f for f in range(1, sim.floors + 1) if car.calls[f]),
+            calls=tuple([f for f in range(1, sim.floors + 1) if car.calls[f]]),
             busy_until_s=car.busy_until_s,
         )
 
     def cars(self) -> list[CarView]:
         return [self.car(i) for i in range(self.n_cars)]
+
+    def deciding(self, index: int) -> bool:
+        """Whether car ``index`` is at a decision point (cheaper than :meth:`car`)."""
+        return self._sim.cars[index].deciding
+
+    def persons(self, index: int) -> int:
+        """How many riders car ``index`` carries (cheaper than :meth:`car`)."""
+        return len(self._sim.cars[index].riders)
 
     def hall_call(self, floor: int, direction: Direction) -> bool:
         return self._sim.hall_call(floor, direction)

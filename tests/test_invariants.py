@@ -42,6 +42,9 @@ def check_building(sim, last_time: float) -> None:
     )
     assert counts[Status.RIDING] == sim.n_riding == sum(len(c.riders) for c in sim.cars)
     assert counts.sum() == len(sim.status)  # nobody lost
+    assert sim.n_deciding == sum(c.deciding for c in sim.cars) == len(sim.deciding)
+    assert sim.n_asleep == sum(c.asleep for c in sim.cars)
+    assert not any(c.asleep and c.deciding for c in sim.cars)
     for car in sim.cars:
         assert len(car.riders) <= sim.capacity_persons
         assert car.load_kg <= sim.capacity_kg + 1e-9
