@@ -37,8 +37,9 @@ def has_room(building: BuildingView, car: CarView) -> bool:
 class NaivePolicy:
     """The paper's two-phase algorithm, reading the read-only building view."""
 
-    def __init__(self, env: Any, seed: int | None = 0) -> None:
-        self.env = env.unwrapped
+    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
+        """``env`` is needed by :meth:`act`; :meth:`decide` works on any building view."""
+        self.env = env.unwrapped if env is not None else None
         self.seed = seed
         self.reset(seed)
 

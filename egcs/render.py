@@ -37,13 +37,13 @@ def ansi(sim: Simulator) -> str:
         cells = []
         for car, pos in zip(sim.cars, positions, strict=True):
             if round(pos) != floor:
-                cells.append("|" + " " * (_CELL - 2) + "|")
+                cells.append("|" + " " * (_CELL - 2) + "| ")
                 continue
             state = "<>" if car.phase == Phase.DOORS else _ARROW[car.motion]
             mark = "*" if car.deciding else " "
-            cells.append(f"[{len(car.riders):2d}p {car.load_kg:5.0f}kg {state:<2}]{mark}"[:_CELL])
-        rows.append(f"{floor:3d} {waiting:>8} " + " ".join(c.ljust(_CELL) for c in cells))
-    rows.append("    " + " " * 9 + " ".join(f"car_{i}".center(_CELL) for i in range(len(sim.cars))))
+            cells.append(f"[{len(car.riders):2d}p {car.load_kg:5.0f}kg {state:<2}]{mark}")
+        rows.append(f"{floor:3d} {waiting:>8} " + "".join(cells))
+    rows.append(" " * 13 + "".join(f"car_{i}".center(_CELL) + " " for i in range(len(sim.cars))))
     return "\n".join(rows)
 
 
