@@ -23,7 +23,7 @@ bench: install
 	$(BIN)/python benchmarks/bench_sim.py
 
 lint: install
-	$(BIN)/ruff check egcs baselines tests benchmarks
+	$(BIN)/ruff check .
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis

@@ -63,9 +63,8 @@ def main() -> None:
         for name, run in (("pettingzoo", day_through_api), ("simulator", day_on_simulator)):
             wall, result = measure(run, config, args.runs)
             p, d = result["passengers"], result["decisions"]
-            print(
-                f"{config:<12} {name:<10} {wall:8.3f} {p:10d} {p / wall:9.0f} {d:9d} {d / wall:9.0f}"
-            )
+            rates = f"{p:10d} {p / wall:9.0f} {d:9d} {d / wall:9.0f}"
+            print(f"{config:<12} {name:<10} {wall:8.3f} {rates}")
 
 
 if __name__ == "__main__":
