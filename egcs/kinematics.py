@@ -75,7 +75,7 @@ class TrapezoidKinematics:
         else:
             left = total - t
             x = d - 0.5 * a * left * left
-        return x / self.h
+        return min(x / self.h, float(n))
 
 
 def make_kinematics(config: Config) -> Kinematics:

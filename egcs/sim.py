@@ -43,7 +43,7 @@ class Phase(IntEnum):
     """What a car is doing. Only a ``STOPPED`` or ``MOVING`` car can be at a decision point."""
 
     STOPPED = 0  # at rest at ``floor``, doors closed
-    MOVING = 1  # on a run; ``floor`` is the floor its next decision point belongs to
+    MOVING = 1  # on a run; ``floor`` is the floor of its latest decision point (or start)
     BRAKING = 2  # committed to stop at ``floor``
     DOORS = 3  # door cycle at ``floor``
 
@@ -142,7 +142,7 @@ class Simulator:
         self.origin = [r[1] for r in rows]
         self.destination = [r[2] for r in rows]
         self.weight_kg = [r[3] for r in rows]
-        n = len(rows)
+        n = self.n_passengers = len(rows)
         self.status = [Status.NOT_ARRIVED] * n
         self.car_of = [-1] * n
         self.board_s = [float("nan")] * n
@@ -181,7 +181,7 @@ class Simulator:
     @property
     def done(self) -> bool:
         """Every passenger of the stream has arrived and been delivered or has abandoned."""
-        return self.n_finished == len(self.arrival_s)
+        return self.n_finished == self.n_passengers
 
     def hall_call(self, floor: int, direction: Direction) -> bool:
         """Whether the hall button for ``direction`` is lit at ``floor``."""
@@ -339,7 +339,7 @@ class Simulator:
         reaches ``until``. Returns the simulated seconds that passed."""
         start = self.time
         queue = self._queue
-        while queue and not self.done:
+        while queue and self.n_finished < self.n_passengers:
             t = queue[0][0]
             if t > until or (t > self.time and self.n_deciding):
                 break
@@ -457,7 +457,7 @@ class CarView(NamedTuple):
     """A read-only picture of one car (floors 1..F, kg)."""
 
     index: int
-    floor: int  # at rest: its floor; moving: the floor of its next decision point
+    floor: int  # at rest: its floor; moving: the floor of its latest decision point
     position: float  # fractional floor
     phase: Phase
     motion: Direction
@@ -516,13 +516,10 @@ class BuildingView:
         return self._sim.hall_call(floor, direction)
 
     def hall_calls(self) -> list[tuple[int, Direction]]:
-        """Every lit hall button as ``(floor, direction)``, ascending by floor."""
+        """Every lit hall button as ``(floor, direction)``: up calls, then down calls."""
         queues = self._sim.queues
         return [
-            (f, d)
-            for f in range(1, self.floors + 1)
-            for d in (Direction.UP, Direction.DOWN)
-            if queues[d][f]
+            (f, d) for d in (Direction.UP, Direction.DOWN) for f, q in enumerate(queues[d]) if q
         ]
 
     def waiting(self, floor: int, direction: Direction) -> int:

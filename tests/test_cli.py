@@ -10,6 +10,7 @@ import sys
 import pytest
 
 from egcs.cli import main
+from egcs.metrics import RECORD_HEADER
 
 
 def egcs(*args: str) -> subprocess.CompletedProcess:
@@ -54,19 +55,7 @@ def test_simulate_json_records_and_replayed_passengers(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out) == metrics  # the same day, replayed
     with open(records) as f:
         rows = list(csv.DictReader(f))
-    assert list(rows[0]) == [
-        "id",
-        "time_s",
-        "start_floor",
-        "destination_floor",
-        "weight_kg",
-        "status",
-        "car",
-        "board_s",
-        "alight_s",
-        "wait_s",
-        "total_s",
-    ]
+    assert tuple(rows[0]) == RECORD_HEADER
     assert len(rows) == metrics["passengers"]
     assert sum(r["status"] == "delivered" for r in rows) == metrics["delivered"]
     total = sum(float(r["total_s"]) for r in rows if r["status"] == "delivered")
