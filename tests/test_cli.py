@@ -55,7 +55,8 @@ def test_simulate_json_records_and_replayed_passengers(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out) == metrics  # the same day, replayed
     with open(records) as f:
         rows = list(csv.DictReader(f))
-    assert tuple(rows[0]) == RECORD_HEADER
+    contract = "id time_s start_floor destination_floor weight_kg status car board_s alight_s"
+    assert tuple(rows[0]) == RECORD_HEADER == (*contract.split(), "wait_s", "total_s")
     assert len(rows) == metrics["passengers"]
     assert sum(r["status"] == "delivered" for r in rows) == metrics["delivered"]
     total = sum(float(r["total_s"]) for r in rows if r["status"] == "delivered")
