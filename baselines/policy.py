@@ -40,15 +40,25 @@ class RandomPolicy:
         return actions
 
 
+POLICIES = ("random", "naive", "collective", "eta")
+
+
 def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
-    """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher)."""
+    """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher),
+    ``collective`` or ``eta`` (classic group control, see :mod:`baselines.group`)."""
     if name == "random":
         return RandomPolicy(env, seed)
     if name == "naive":
         from baselines.naive import NaivePolicy
 
         return NaivePolicy(env, seed)
-    raise ConfigError(f"policy: unknown policy, expected one of random, naive (got {name!r})")
+    if name in ("collective", "eta"):
+        from baselines.group import CollectivePolicy, EtaPolicy
+
+        return (CollectivePolicy if name == "collective" else EtaPolicy)(env, seed)
+    raise ConfigError(
+        f"policy: unknown policy, expected one of {', '.join(POLICIES)} (got {name!r})"
+    )
 
 
 def run_episode(

@@ -1,0 +1,236 @@
+"""Classic group control: full collective control and estimated-time-of-arrival dispatch.
+
+Both dispatchers share the same car logic and differ in how hall calls are assigned:
+
+- ``collective``: full collective control. A car serves every car call and every hall
+  call ahead of it in its travel direction (while it has room), reverses only when
+  nothing is ahead, and parks where it is when idle. Each hall call is also assigned to
+  the nearest suitable car, measured in floors along the car's route, so an idle car
+  sets off for it.
+- ``eta``: each hall call goes to the car whose estimated time of arrival is least,
+  counting the stops that car has already committed to (door time, transfer time and the
+  config's kinematics). Calls are assigned oldest first, each assignment adding a stop to
+  its car's plan, and every assignment is revisited at every decision. A car stops only
+  for its own riders and its own hall calls.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from baselines.naive import NOMINAL_PASSENGER_KG, has_room
+from egcs.sim import Action, BuildingView, CarView, Direction, Phase
+
+_OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
+_MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+_OPPOSITE = {Direction.UP: Direction.DOWN, Direction.DOWN: Direction.UP}
+#: Passengers assumed to board or alight at each planned stop, for dwell estimates.
+MOVERS_PER_STOP = 1.0
+
+
+def room(building: BuildingView, car: CarView) -> float:
+    """How many more nominal passengers ``car`` can take now."""
+    by_weight = (building.capacity_kg - car.load_kg) / NOMINAL_PASSENGER_KG
+    return max(0.0, min(by_weight, building.capacity_persons - car.persons))
+
+
+class Stop(NamedTuple):
+    """A floor a car has to visit; ``direction`` NONE for a rider's car call."""
+
+    floor: int
+    direction: Direction
+
+
+def route(floor: int, heading: Direction, stops: list[Stop]) -> list[Stop]:
+    """The order in which a car at ``floor`` heading ``heading`` visits ``stops``: first
+    everything ahead it can serve on the way, then the opposite sweep, then the rest."""
+    if heading == Direction.NONE:
+        heading = Direction.UP if any(s.floor > floor for s in stops) else Direction.DOWN
+    up = heading == Direction.UP
+    back = _OPPOSITE[heading]
+
+    def ahead(s: Stop) -> bool:
+        return s.floor >= floor if up else s.floor <= floor
+
+    first = sorted(
+        (s for s in stops if ahead(s) and s.direction != back),
+        key=lambda s: s.floor,
+        reverse=not up,
+    )
+    rest = [s for s in stops if s not in first]
+    second = sorted((s for s in rest if s.direction != heading), key=lambda s: s.floor, reverse=up)
+    third = sorted((s for s in rest if s not in second), key=lambda s: s.floor, reverse=not up)
+    return first + second + third
+
+
+def origin(car: CarView) -> int:
+    """The first floor where ``car`` can still stop: a moving car that is not at a
+    decision point has already committed to pass its latest decision floor."""
+    if car.phase == Phase.MOVING and not car.deciding:
+        return car.floor + (1 if car.motion == Direction.UP else -1)
+    return car.floor
+
+
+class GroupDispatcher:
+    """Shared car logic for the group dispatchers; subclasses assign the hall calls."""
+
+    #: Whether a car also stops for hall calls assigned to other cars on its way.
+    serves_any_call_ahead = False
+
+    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
+        self.env = env.unwrapped if env is not None else None
+        self.seed = seed
+        self.reset(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        self.assigned: dict[Stop, set[int]] = {}
+
+    def act(self, obs: dict, infos: dict) -> dict[str, int]:
+        building = self.env.building
+        agents = self.env.possible_agents
+        if not any(building.deciding(i) for i in range(len(agents))):
+            return dict.fromkeys(agents, int(Action.IDLE))
+        cars = building.cars()
+        self.assigned = self.assign(building, cars)
+        return {
+            agent: int(self.steer(building, car)) if car.deciding else int(Action.IDLE)
+            for agent, car in zip(agents, cars, strict=True)
+        }
+
+    def assign(self, building: BuildingView, cars: list[CarView]) -> dict[Stop, set[int]]:
+        """Give each hall call, oldest first, to the cheapest car; while more people wait
+        there than the chosen cars have room for, add the next cheapest car too."""
+        calls = sorted(
+            (Stop(*c) for c in building.hall_calls()),
+            key=lambda s: -building.oldest_wait_s(s.floor, s.direction),
+        )
+        plans: list[set[Stop]] = [set() for _ in cars]
+        out: dict[Stop, set[int]] = {}
+        for call in calls:
+            ranked = sorted(
+                range(len(cars)), key=lambda i: (self.cost(building, cars[i], plans[i], call), i)
+            )
+            demand = building.waiting(call.floor, call.direction)
+            chosen = out[call] = set()
+            for i in ranked:
+                chosen.add(i)
+                plans[i].add(call)
+                demand -= room(building, cars[i])
+                if demand <= 0:
+                    break
+        return out
+
+    def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
+        """How expensive it is for ``car``, already given ``plan``, to serve ``call``."""
+        raise NotImplementedError
+
+    def own_calls(self, index: int) -> set[Stop]:
+        return {stop for stop, cars in self.assigned.items() if index in cars}
+
+    def _serves(self, building: BuildingView, car: CarView, mine: set[Stop], d: Direction) -> bool:
+        """Whether ``car`` should open at its floor to serve hall calls going ``d``."""
+        if Stop(car.floor, d) in mine:
+            return True
+        return (
+            self.serves_any_call_ahead
+            and building.hall_call(car.floor, d)
+            and has_room(building, car)
+        )
+
+    def steer(self, building: BuildingView, car: CarView) -> Action:
+        """The car logic: serve what is ahead, reverse when nothing is, park when idle."""
+        mine = self.own_calls(car.index)
+        floors = set(car.calls) | {s.floor for s in mine}
+        here = car.floor
+
+        def ahead(d: Direction) -> bool:
+            return (
+                any(f > here for f in floors)
+                if d == Direction.UP
+                else any(f < here for f in floors)
+            )
+
+        def open_for(d: Direction) -> Action:
+            if here == building.floors:
+                return Action.OPEN_DOWN
+            if here == 1:
+                return Action.OPEN_UP
+            return _OPEN[d]
+
+        if car.phase == Phase.MOVING:
+            sense = car.motion
+            if here in car.calls or self._serves(building, car, mine, sense):
+                return open_for(sense)
+            if ahead(sense):
+                return _MOVE[sense]
+            if self._serves(building, car, mine, _OPPOSITE[sense]):
+                return open_for(_OPPOSITE[sense])  # turn round here
+            return Action.IDLE
+
+        sense = car.direction
+        if sense == Direction.NONE and floors:
+            nearest = min(floors, key=lambda f: (abs(f - here), f))
+            sense = Direction.UP if nearest > here else Direction.DOWN
+        if sense != Direction.NONE:
+            if ahead(sense):
+                return _MOVE[sense]
+            back = _OPPOSITE[sense]
+            if Stop(here, back) in mine:
+                return open_for(back)
+            if ahead(back):
+                return _MOVE[back]
+        for d in (Direction.UP, Direction.DOWN):
+            if Stop(here, d) in mine:
+                return open_for(d)
+        return Action.IDLE
+
+    def stops(self, car: CarView, extra: set[Stop]) -> list[Stop]:
+        """The car's committed stops: its riders' floors and the hall calls in ``extra``."""
+        return [Stop(f, Direction.NONE) for f in car.calls] + sorted(extra)
+
+    @staticmethod
+    def heading(car: CarView) -> Direction:
+        return car.motion if car.phase == Phase.MOVING else car.direction
+
+
+class CollectivePolicy(GroupDispatcher):
+    """Full collective control with nearest-car assignment of hall calls."""
+
+    serves_any_call_ahead = True
+
+    def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
+        return self.floors_to(car, call)
+
+    def floors_to(self, car: CarView, call: Stop) -> int:
+        """Floors ``car`` travels before serving ``call`` along its collective route."""
+        at = origin(car)
+        travelled = 0
+        for stop in route(at, self.heading(car), self.stops(car, {call})):
+            travelled += abs(stop.floor - at)
+            at = stop.floor
+            if stop == call:
+                break
+        return travelled
+
+
+class EtaPolicy(GroupDispatcher):
+    """Estimated-time-of-arrival group control (assignments revisited at every decision)."""
+
+    def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
+        return self.arrival_s(building, car, plan, call)
+
+    def arrival_s(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
+        """Seconds until ``car`` could open for ``call``, stopping first at every committed
+        stop on its route (rest-to-rest runs plus a dwell per stop)."""
+        cfg = building.config.car
+        dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
+        t = max(0.0, car.busy_until_s - building.time) if car.phase != Phase.MOVING else 0.0
+        at, dwell = origin(car), 0.0
+        for stop in route(at, self.heading(car), self.stops(car, plan | {call})):
+            if stop.floor != at:
+                t += dwell + building.kinematics.stop_time(abs(stop.floor - at))
+                at, dwell = stop.floor, 0.0
+            if stop == call:
+                return t
+            dwell = dwell_s  # one door cycle per floor, however many stops share it
+        return t
