@@ -40,25 +40,40 @@ class RandomPolicy:
         return actions
 
 
-POLICIES = ("random", "naive", "collective", "eta")
+def _naive(env: Any, seed: int | None) -> Policy:
+    from baselines.naive import NaivePolicy
+
+    return NaivePolicy(env, seed)
+
+
+def _collective(env: Any, seed: int | None) -> Policy:
+    from baselines.group import CollectivePolicy
+
+    return CollectivePolicy(env, seed)
+
+
+def _eta(env: Any, seed: int | None) -> Policy:
+    from baselines.group import EtaPolicy
+
+    return EtaPolicy(env, seed)
+
+
+#: Policy names and how to build each (imports stay lazy).
+FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective, "eta": _eta}
+
+
+def check_policy_name(name: str) -> None:
+    """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``."""
+    if name not in FACTORIES:
+        choices = ", ".join(FACTORIES)
+        raise ConfigError(f"policy: unknown policy, expected one of {choices} (got {name!r})")
 
 
 def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
     """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher),
     ``collective`` or ``eta`` (classic group control, see :mod:`baselines.group`)."""
-    if name == "random":
-        return RandomPolicy(env, seed)
-    if name == "naive":
-        from baselines.naive import NaivePolicy
-
-        return NaivePolicy(env, seed)
-    if name in ("collective", "eta"):
-        from baselines.group import CollectivePolicy, EtaPolicy
-
-        return (CollectivePolicy if name == "collective" else EtaPolicy)(env, seed)
-    raise ConfigError(
-        f"policy: unknown policy, expected one of {', '.join(POLICIES)} (got {name!r})"
-    )
+    check_policy_name(name)
+    return FACTORIES[name](env, seed)
 
 
 def run_episode(

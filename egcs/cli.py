@@ -98,6 +98,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from baselines.evaluate import evaluate, format_table, parse_seeds, parse_window, write_outputs
+
+    cfg = load_config(args.config, _overrides(args.set))
+    seeds = parse_seeds(args.seeds)
+    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
+    if not policies:
+        raise ConfigError(f"--policies: name at least one policy (got {args.policies!r})")
+    window = parse_window(args.window) if args.window else None
+    results, runs = evaluate(
+        cfg, policies, seeds, workers=args.workers, keep_trace=args.out is not None
+    )
+    if args.out:
+        from pathlib import Path
+
+        written = write_outputs(results, runs, Path(args.out), window)
+        print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
+    if args.json:
+        print(json.dumps(_json_safe(results)))
+    else:
+        print(format_table(results))
+    return 0
+
+
 def cmd_traffic(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -149,6 +173,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--records", help="write one row per passenger to this CSV file")
     p.add_argument("--render", choices=["ansi"], help="print a text picture at every step")
     p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("evaluate", help="compare policies on the same days, with base-line/n")
+    config_args(p)
+    p.add_argument("--policies", default="naive,collective,eta", help="comma-separated names")
+    p.add_argument("--seeds", default="0:10", help="0:10 (seeds 0..9) or a list 3,5,8")
+    p.add_argument("--out", help="folder for results.json, results.csv and PNG plots")
+    p.add_argument("--window", help="space-time plot window, e.g. 08:30-09:30")
+    p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    p.set_defaults(run=cmd_evaluate)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")
     config_args(p)

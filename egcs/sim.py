@@ -116,8 +116,8 @@ class Simulator:
         config: the validated building, car, traffic and env settings.
         passengers: the day's stream (sorted by time, each time >= ``traffic.start_s``).
         trace: keep a log of ``(time_s, car, floor, what, who)`` for plots and debugging:
-            ``what`` is ``pass`` (a decision point), ``stop``, ``alight`` or ``board``
-            (``who`` is the passenger; 0 otherwise).
+            ``what`` is ``depart`` (leaves rest), ``pass`` (a decision point), ``stop``,
+            ``alight`` or ``board`` (``who`` is the passenger; 0 otherwise).
     """
 
     def __init__(self, config: Config, passengers: Passengers, trace: bool = False) -> None:
@@ -236,6 +236,7 @@ class Simulator:
             car.run_start_s = self.time + turn
             car.run_from = car.floor
             car.run_floors = 0
+            self._log(car, "depart", 0)
             self._continue(car)
 
     def _act_moving(self, car: Car, action: int) -> None:

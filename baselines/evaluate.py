@@ -1,0 +1,269 @@
+"""Evaluate policies on the same days, with the seed paper's base-line/n threshold.
+
+Every policy plays the same seeds (so the same passenger streams). The base-line B is the
+naïve dispatcher on the same building reduced to one car, replaying the n-car building's
+streams; a policy *beats the threshold* when its mean total time is below B / n.
+Runs go to a process pool, one day per task.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.policy import check_policy_name, make_policy, run_episode
+from egcs.config import Config, ConfigError, fail
+from egcs.env import ElevatorEnv
+from egcs.metrics import METRIC_KEYS
+from egcs.traffic import generate
+
+BASELINE = "naive_1car"
+#: Metrics shown in the printed table, with their column titles.
+TABLE = (
+    ("delivered", "delivered"),
+    ("mean_total_s", "mean total s"),
+    ("median_total_s", "median total s"),
+    ("max_total_s", "max total s"),
+    ("sum_total_s", "sum total s"),
+    ("mean_wait_s", "mean wait s"),
+    ("p95_wait_s", "p95 wait s"),
+    ("pct_wait_over_60s", "% wait>60s"),
+)
+#: Metrics that scale with 1/n in the base-line/n row.
+SCALED = (
+    "mean_total_s",
+    "median_total_s",
+    "max_total_s",
+    "sum_total_s",
+    "mean_wait_s",
+    "p95_wait_s",
+)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``0:10`` is seeds 0..9; ``3,5,8`` a list; ``7`` one seed."""
+    try:
+        if ":" in text:
+            lo, hi = (int(x) for x in text.split(":"))
+            seeds = list(range(lo, hi))
+        else:
+            seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise fail("--seeds", "must look like 0:10 or 3,5,8", text) from None
+    if not seeds:
+        raise fail("--seeds", "the range holds no seed", text)
+    return seeds
+
+
+def parse_window(text: str) -> tuple[float, float]:
+    """``08:30-09:30`` as seconds of the day."""
+    try:
+        start, end = text.split("-")
+        t0, t1 = (int(h) * 3600 + int(m) * 60 for h, m in (x.split(":") for x in (start, end)))
+    except ValueError:
+        raise fail("--window", "must look like 08:30-09:30", text) from None
+    if t1 <= t0:
+        raise fail("--window", "must end after it starts", text)
+    return float(t0), float(t1)
+
+
+def one_car(config: Config) -> Config:
+    """The same building with a single car (starting where the first car starts)."""
+    return config.replace({"building.cars": 1, "car.start_floors": [config.start_floors[0]]})
+
+
+@dataclass(frozen=True)
+class Task:
+    """One day: ``policy`` on ``config`` with ``seed``; the base-line replays the n-car
+    building's stream on one car."""
+
+    config: Config
+    policy: str
+    seed: int
+    keep_trace: bool = False
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Play one day; return its metrics, the delivered passengers' times and, if asked,
+    the simulator's event log."""
+    cfg, options = task.config, None
+    if task.policy == BASELINE:
+        options = {"passengers": generate(cfg, np.random.default_rng(task.seed))}
+        cfg, name = one_car(cfg), "naive"
+    else:
+        name = task.policy
+    env = ElevatorEnv(cfg, trace=task.keep_trace)
+    metrics = run_episode(env, make_policy(name, env, seed=task.seed), task.seed, options)
+    sim = env.sim
+    delivered = [p for p, a in enumerate(sim.alight_s) if not math.isnan(a)]
+    return {
+        "metrics": metrics,
+        "arrival_s": [sim.arrival_s[p] for p in delivered],
+        "wait_s": [sim.board_s[p] - sim.arrival_s[p] for p in delivered],
+        "total_s": [sim.alight_s[p] - sim.arrival_s[p] for p in delivered],
+        "trace": sim.trace if task.keep_trace else None,
+    }
+
+
+def summarise(per_seed: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation (ddof 0) of every metric over seeds."""
+    mean, std = {}, {}
+    for key in METRIC_KEYS:
+        values = np.array([m[key] for m in per_seed], dtype=float)
+        finite = values[np.isfinite(values)]
+        mean[key] = float(finite.mean()) if len(finite) else math.nan
+        std[key] = float(finite.std()) if len(finite) else math.nan
+    return {"mean": mean, "std": std}
+
+
+def evaluate(
+    config: Config,
+    policies: list[str],
+    seeds: list[int],
+    workers: int | None = None,
+    keep_trace: bool = False,
+    progress: bool = True,
+) -> tuple[dict[str, Any], dict[str, list[dict[str, Any]]]]:
+    """Run every policy and the base-line on every seed. Returns the results object
+    (the ``--json`` content) and the raw runs per policy (for plots)."""
+    for name in policies:
+        check_policy_name(name)
+    names = [*policies, BASELINE]
+    tasks = [Task(config, n, s, keep_trace and s == seeds[0]) for n in names for s in seeds]
+    workers = workers or os.cpu_count() or 1
+    runs: list[dict[str, Any]]
+    if workers == 1:
+        runs = [run_task(t) for t in _progress(tasks, progress)]
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+            runs = list(_progress(pool.map(run_task, tasks), progress, total=len(tasks)))
+    by_policy = {n: runs[i * len(seeds) : (i + 1) * len(seeds)] for i, n in enumerate(names)}
+    results: dict[str, Any] = {
+        "config": config.name,
+        "settings": config.to_dict(),
+        "seeds": seeds,
+        "policies": {},
+    }
+    for name in policies:
+        per_seed = [r["metrics"] for r in by_policy[name]]
+        results["policies"][name] = {"per_seed": per_seed, **summarise(per_seed)}
+    base = [r["metrics"] for r in by_policy[BASELINE]]
+    n = config.n_cars
+    b_mean = float(np.mean([m["mean_total_s"] for m in base]))
+    b_sum = float(np.mean([m["sum_total_s"] for m in base]))
+    results["baseline_n"] = {
+        "cars": n,
+        "per_seed": base,
+        **summarise(base),
+        "mean_total_s": b_mean,
+        "threshold_mean_total_s": b_mean / n,
+        "sum_total_s": b_sum,
+        "threshold_sum_total_s": b_sum / n,
+        "beats": {
+            name: bool(results["policies"][name]["mean"]["mean_total_s"] < b_mean / n)
+            for name in policies
+        },
+    }
+    return results, by_policy
+
+
+def _progress(items, enabled: bool, total: int | None = None):
+    if not enabled:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, total=total, desc="evaluate", unit="day", leave=False)
+
+
+# --- output ------------------------------------------------------------------------
+
+
+def _cell(mean: float, std: float, key: str) -> str:
+    if math.isnan(mean):
+        return "n/a"
+    if key == "delivered":
+        return f"{mean:.0f}"
+    digits = 0 if key == "sum_total_s" else 1
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def format_table(results: dict[str, Any]) -> str:
+    """One row per policy (mean ± std over seeds) and the base-line/n row."""
+    base = results["baseline_n"]
+    n = base["cars"]
+    header = ["policy", *(title for _, title in TABLE), "beats B/n"]
+    rows = []
+    for name, res in results["policies"].items():
+        cells = [_cell(res["mean"][k], res["std"][k], k) for k, _ in TABLE]
+        rows.append([name, *cells, "yes" if base["beats"][name] else "no"])
+    cells = []
+    for key, _ in TABLE:
+        if key in SCALED:
+            cells.append(_cell(base["mean"][key] / n, base["std"][key] / n, key))
+        else:
+            cells.append("")
+    rows.append([f"base-line/{n}", *cells, ""])
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(
+            str(c).ljust(w) if i == 0 else str(c).rjust(w)
+            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        )
+
+    lines = [
+        f"{results['config']}: {len(results['seeds'])} seeds "
+        f"({results['seeds'][0]}..{results['seeds'][-1]}), {n} car{'s' * (n > 1)}; "
+        f"B = naive on 1 car, same streams = {base['mean_total_s']:.1f} s mean total",
+        line(header),
+        *(line(r) for r in rows),
+    ]
+    return "\n".join(lines)
+
+
+def json_safe(value: Any) -> Any:
+    """``NaN`` and infinities become ``null``; containers are converted recursively."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def write_outputs(
+    results: dict[str, Any],
+    runs: dict[str, list[dict]],
+    out: Path,
+    window: tuple[float, float] | None,
+) -> list[Path]:
+    """``results.json``, ``results.csv`` and the PNG plots in ``out``."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise fail("--out", f"cannot create folder: {exc.strerror}", str(out)) from None
+    (out / "results.json").write_text(json.dumps(json_safe(results), indent=2) + "\n")
+    with open(out / "results.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["policy", "seed", *METRIC_KEYS])
+        groups = {**results["policies"], BASELINE: results["baseline_n"]}
+        for name, res in groups.items():
+            for seed, m in zip(results["seeds"], res["per_seed"], strict=True):
+                writer.writerow([name, seed, *(m[k] for k in METRIC_KEYS)])
+            for stat in ("mean", "std"):
+                writer.writerow([name, stat, *(res[stat][k] for k in METRIC_KEYS)])
+    from baselines import plots  # lazy: matplotlib only when plots are asked for
+
+    return [out / "results.json", out / "results.csv", *plots.draw_all(results, runs, out, window)]
+
+
+__all__ = ["ConfigError", "evaluate", "format_table", "parse_seeds", "parse_window"]

@@ -1,0 +1,157 @@
+"""The PNG plots of ``egcs evaluate --out`` (matplotlib, headless)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from egcs.render import clock_text  # noqa: E402
+
+BIN_S = 300.0  # 5-minute bins
+
+
+def _pooled(runs: list[dict[str, Any]], key: str) -> np.ndarray:
+    return np.concatenate([np.asarray(r[key], dtype=float) for r in runs]) if runs else np.empty(0)
+
+
+def distributions(results: dict, runs: dict[str, list[dict]], path: Path) -> Path:
+    """Histograms of wait and total times per policy, pooled over seeds."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for ax, key, title in ((axes[0], "wait_s", "wait"), (axes[1], "total_s", "total time")):
+        data = {n: _pooled(runs[n], key) for n in results["policies"]}
+        top = max((np.percentile(v, 99) for v in data.values() if len(v)), default=1.0)
+        bins = np.linspace(0, max(top, 1.0), 60)
+        for name, values in data.items():
+            ax.hist(
+                values,
+                bins=bins,
+                histtype="step",
+                linewidth=1.5,
+                density=True,
+                label=f"{name} (mean {values.mean():.1f} s)" if len(values) else name,
+            )
+        ax.set_xlabel(f"{title} (s)")
+        ax.set_ylabel("share of passengers per s")
+        ax.set_title(f"{title} per passenger, {len(results['seeds'])} seeds")
+        ax.legend()
+    fig.suptitle(f"{results['config']}: distribution of wait and total times")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def wait_by_time_of_day(results: dict, runs: dict[str, list[dict]], path: Path) -> Path:
+    """Mean wait per 5-minute arrival bin for each policy, over the day's arrivals."""
+    names = list(results["policies"])
+    arrivals = _pooled(runs[names[0]], "arrival_s")
+    lo = np.floor(arrivals.min() / BIN_S) * BIN_S if len(arrivals) else 0.0
+    hi = np.ceil(arrivals.max() / BIN_S) * BIN_S + BIN_S if len(arrivals) else BIN_S
+    edges = np.arange(lo, hi + 1, BIN_S)
+    centres = (edges[:-1] + edges[1:]) / 2
+    fig, ax = plt.subplots(figsize=(12, 4.5))
+    traffic = ax.twinx()
+    counts = np.histogram(arrivals, bins=edges)[0] / len(results["seeds"])
+    traffic.bar(centres, counts, width=BIN_S * 0.9, color="0.85", zorder=0)
+    traffic.set_ylabel("arrivals per 5 min (mean over seeds)")
+    ax.set_zorder(traffic.get_zorder() + 1)
+    ax.patch.set_visible(False)
+    for name in names:
+        t, w = _pooled(runs[name], "arrival_s"), _pooled(runs[name], "wait_s")
+        idx = np.digitize(t, edges) - 1
+        sums = np.bincount(idx, weights=w, minlength=len(centres))[: len(centres)]
+        n = np.bincount(idx, minlength=len(centres))[: len(centres)]
+        mean = np.divide(sums, n, out=np.full(len(centres), np.nan), where=n > 0)
+        ax.plot(centres, mean, marker=".", label=name)
+    ticks = edges[:: max(1, len(edges) // 12)]
+    ax.set_xticks(ticks, [clock_text(x)[:5] for x in ticks])
+    ax.set_xlabel("time of day (arrival)")
+    ax.set_ylabel("mean wait (s)")
+    ax.set_title(f"{results['config']}: mean wait by time of day (5-minute bins)")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def busiest_hour(runs: dict[str, list[dict]]) -> tuple[float, float]:
+    """The clock hour (on 5-minute steps) with the most arrivals in the first run."""
+    first = next(iter(runs.values()))[0]
+    t = np.sort(np.asarray(first["arrival_s"], dtype=float))
+    if not len(t):
+        return 0.0, 3600.0
+    starts = np.arange(np.floor(t[0] / BIN_S) * BIN_S, t[-1] + 1, BIN_S)
+    counts = np.searchsorted(t, starts + 3600.0) - np.searchsorted(t, starts)
+    start = float(starts[int(np.argmax(counts))])
+    return start, start + 3600.0
+
+
+def space_time(
+    results: dict, runs: dict[str, list[dict]], path: Path, window: tuple[float, float] | None
+) -> Path:
+    """Car positions over ``window`` (first seed) with boardings and alightings marked."""
+    names = list(results["policies"])
+    t0, t1 = window or busiest_hour(runs)
+    floors = results["settings"]["building"]["floors"]
+    fig, axes = plt.subplots(len(names), 1, figsize=(12, 3.2 * len(names)), squeeze=False)
+    for ax, name in zip(axes[:, 0], names, strict=True):
+        trace = runs[name][0]["trace"] or []
+        for car in sorted({e[1] for e in trace}):
+            moves = [
+                (t, f)
+                for t, c, f, what, _ in trace
+                if c == car and what in ("depart", "pass", "stop") and t0 - 600 <= t <= t1 + 600
+            ]
+            if moves:
+                ts, fs = zip(*moves, strict=True)
+                ax.plot(ts, fs, linewidth=1.2, label=f"car_{car}")
+        board = [(t, f) for t, _, f, what, _ in trace if what == "board" and t0 <= t <= t1]
+        alight = [(t, f) for t, _, f, what, _ in trace if what == "alight" and t0 <= t <= t1]
+        if board:
+            ax.scatter(
+                *zip(*board, strict=True),
+                marker="^",
+                s=14,
+                color="green",
+                label="boarding",
+                zorder=3,
+            )
+        if alight:
+            ax.scatter(
+                *zip(*alight, strict=True),
+                marker="v",
+                s=14,
+                color="red",
+                label="alighting",
+                zorder=3,
+            )
+        ax.set_xlim(t0, t1)
+        ax.set_ylim(0.5, floors + 0.5)
+        ticks = np.linspace(t0, t1, 7)
+        ax.set_xticks(ticks, [clock_text(x)[:5] for x in ticks])
+        ax.set_ylabel("floor")
+        ax.set_title(
+            f"{name}: seed {results['seeds'][0]}, {clock_text(t0)[:5]}-{clock_text(t1)[:5]}"
+        )
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def draw_all(
+    results: dict, runs: dict[str, list[dict]], out: Path, window: tuple[float, float] | None
+) -> list[Path]:
+    return [
+        distributions(results, runs, out / "wait_total_distribution.png"),
+        wait_by_time_of_day(results, runs, out / "wait_by_time_of_day.png"),
+        space_time(results, runs, out / "space_time.png", window),
+    ]
