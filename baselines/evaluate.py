@@ -261,7 +261,10 @@ def write_outputs(
                 writer.writerow([name, seed, *(m[k] for k in METRIC_KEYS)])
             for stat in ("mean", "std"):
                 writer.writerow([name, stat, *(res[stat][k] for k in METRIC_KEYS)])
-    from baselines import plots  # lazy: matplotlib only when plots are asked for
+    try:
+        from baselines import plots  # lazy: matplotlib only when plots are asked for
+    except ImportError as exc:
+        raise fail("--out", "plots need matplotlib: pip install 'egcs[plot]'", exc.name) from None
 
     return [out / "results.json", out / "results.csv", *plots.draw_all(results, runs, out, window)]
 

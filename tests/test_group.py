@@ -1,0 +1,102 @@
+"""Collective and ETA group control on hand-checked situations and random days."""
+
+from __future__ import annotations
+
+import pytest
+
+import egcs
+from baselines import make_policy, run_episode
+from baselines.group import Stop, route
+from egcs.sim import Action, Direction
+
+UP, DOWN, NONE = Direction.UP, Direction.DOWN, Direction.NONE
+
+
+def test_route_serves_ahead_then_sweeps_back():
+    stops = [Stop(7, NONE), Stop(3, UP), Stop(9, DOWN), Stop(2, DOWN), Stop(6, UP)]
+    assert [s.floor for s in route(5, UP, stops)] == [6, 7, 9, 2, 3]
+    assert [s.floor for s in route(5, DOWN, stops)] == [2, 3, 6, 7, 9]
+
+
+def situation(policy: str):
+    """Car 0 at floor 1 loads three riders for floors 2, 3 and 4; car 1 idles at floor 10.
+    At 27010 a passenger at floor 5 calls for up."""
+    env = egcs.parallel_env(
+        "paper", overrides={"building.floors": 10, "building.cars": 2, "car.start_floors": [1, 10]}
+    )
+    rows = [(27000.0, 1, f, 80.0) for f in (2, 3, 4)] + [(27010.0, 5, 7, 80.0)]
+    obs, infos = env.reset(options={"passengers": rows})
+    obs, _, _, _, infos = env.step({"car_0": Action.OPEN_UP, "car_1": Action.IDLE})
+    assert infos["car_1"]["time_s"] == 27010.0 and infos["car_1"]["deciding"]
+    dispatcher = make_policy(policy, env, seed=0)
+    return dispatcher, dispatcher.act(obs, infos)
+
+
+def test_eta_counts_committed_stops():
+    # Car 0: 5 s of doors left, then 3 stops of 15 s and 4 floors of 5 s: 70 s.
+    # Car 1: 5 floors of 5 s: 25 s. ETA sends car 1 although car 0 is a floor nearer.
+    eta, actions = situation("eta")
+    assert eta.assigned == {Stop(5, UP): {1}}
+    assert actions["car_1"] == Action.DOWN
+    car0, car1 = eta.env.building.cars()
+    assert eta.arrival_s(eta.env.building, car0, set(), Stop(5, UP)) == 70.0
+    assert eta.arrival_s(eta.env.building, car1, set(), Stop(5, UP)) == 25.0
+
+
+def test_collective_sends_the_nearest_car_in_floors():
+    collective, actions = situation("collective")
+    assert collective.assigned == {Stop(5, UP): {0}}
+    assert actions["car_1"] == Action.IDLE
+
+
+def test_crowded_call_gets_more_than_one_car():
+    env = egcs.parallel_env("paper", overrides={"building.cars": 2, "car.capacity_persons": 4})
+    rows = [(27000.0, 1, 8, 70.0)] * 6
+    obs, infos = env.reset(options={"passengers": rows})
+    eta = make_policy("eta", env, seed=0)
+    eta.act(obs, infos)
+    assert eta.assigned == {Stop(1, UP): {0, 1}}  # 6 waiting, 4 fit in one car
+
+
+@pytest.mark.parametrize("policy", ["collective", "eta"])
+def test_worked_examples(policy):
+    env = egcs.parallel_env("paper")
+    m = run_episode(env, make_policy(policy, env), options={"passengers": [(27103.0, 1, 8, 80.0)]})
+    assert (m["mean_wait_s"], m["mean_total_s"]) == (0.0, 50.0)
+    m = run_episode(env, make_policy(policy, env), options={"passengers": [(27103.0, 5, 1, 80.0)]})
+    assert (m["mean_wait_s"], m["mean_total_s"]) == (20.0, 55.0)
+
+
+@pytest.mark.parametrize("policy", ["collective", "eta"])
+@pytest.mark.parametrize(
+    "config, overrides",
+    [
+        ("crites_barto", {}),
+        ("up_peak", {"traffic.duration_s": 900}),
+        ("paper", {"building.cars": 3, "building.floors": 2, "traffic.profile": "uniform"}),
+        ("heavy_day", {"traffic.profile": "uniform", "traffic.rate_per_s": 0.3}),
+        ("paper", {"building.cars": 2, "traffic.profile": "uniform", "traffic.patience_s": 60}),
+    ],
+)
+def test_everyone_accounted_for_and_no_masked_action(policy, config, overrides):
+    env = egcs.parallel_env(config, overrides=overrides)
+    for seed in (1, 2):
+        obs, infos = env.reset(seed=seed)
+        dispatcher = make_policy(policy, env, seed=seed)
+        while env.agents:
+            obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+            assert not any(i["illegal_action"] for i in infos.values())
+        m = env.metrics()
+        assert m["undelivered"] == 0
+        assert m["delivered"] + m["abandoned"] == m["passengers"] > 0
+
+
+def test_eta_waits_less_than_naive_on_office_4car():
+    from baselines.evaluate import evaluate
+
+    results, _ = evaluate(
+        egcs.load_config("office_4car"), ["naive", "eta"], [0, 1, 2, 3, 4], progress=False
+    )
+    naive = results["policies"]["naive"]["mean"]["mean_wait_s"]
+    eta = results["policies"]["eta"]["mean"]["mean_wait_s"]
+    assert eta < naive
