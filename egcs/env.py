@@ -56,7 +56,9 @@ class ElevatorEnv(ParallelEnv):
     ## Infos
     ``dt`` (seconds the step covered), ``time_s`` (the clock), ``decision`` (this car's
     action in the step was a real decision), ``deciding`` (it is at a decision point now:
-    its next action counts) and ``illegal_action``.
+    its next action counts) and ``illegal_action``. ``reset`` gives only the state keys,
+    ``time_s`` and ``deciding``, so that a vector wrapper merging reset infos into the last
+    step's infos (SuperSuit does) keeps that step's ``dt``.
 
     ## Arguments
     - ``config``: a bundled name, a YAML path, a mapping or a :class:`~egcs.config.Config`.
@@ -152,7 +154,10 @@ class ElevatorEnv(ParallelEnv):
         self.episode_return = 0.0
         self.steps = 0
         self.sim.advance(self.config.env.end_s)  # arrivals at the first instant
-        infos = self._infos(0.0, [False] * len(self.agents), [False] * len(self.agents))
+        infos = {
+            agent: {"time_s": self.sim.time, "deciding": self.sim.cars[i].deciding}
+            for i, agent in enumerate(self.possible_agents)
+        }
         return self._observations(), infos
 
     def step(self, actions: Mapping[str, Any]) -> tuple[dict, dict, dict, dict, dict]:

@@ -206,6 +206,6 @@ def test_gymnasium_single_agent_view():
     env = gymnasium.make("egcs/Elevator-v0", config="paper", max_cycles=200)
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
-    assert "action_mask" in obs and "dt" in info
+    assert "action_mask" in obs and info["deciding"] and "time_s" in info
     with pytest.raises(egcs.ConfigError, match="building.cars"):
         gymnasium.make("egcs/Elevator-v0", config="office_4car")
