@@ -63,16 +63,29 @@ FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective,
 
 
 def check_policy_name(name: str) -> None:
-    """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``."""
+    """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name`` (for
+    ``dqn:PATH``, unless the checkpoint file or run folder exists)."""
+    if name.startswith("dqn:"):
+        from pathlib import Path
+
+        path = Path(name[4:])
+        if not (path / "model.pt").is_file() and not path.is_file():
+            raise ConfigError(f"policy: no DQN checkpoint at {str(path)!r} (got {name!r})")
+        return
     if name not in FACTORIES:
-        choices = ", ".join(FACTORIES)
+        choices = ", ".join([*FACTORIES, "dqn:PATH"])
         raise ConfigError(f"policy: unknown policy, expected one of {choices} (got {name!r})")
 
 
 def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
     """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher),
-    ``collective`` or ``eta`` (classic group control, see :mod:`baselines.group`)."""
+    ``collective`` or ``eta`` (classic group control, see :mod:`baselines.group`), or
+    ``dqn:PATH`` (a trained checkpoint file or run folder)."""
     check_policy_name(name)
+    if name.startswith("dqn:"):
+        from baselines.dqn.policy import DQNPolicy  # lazy: torch only when needed
+
+        return DQNPolicy.load(name[4:], env)
     return FACTORIES[name](env, seed)
 
 

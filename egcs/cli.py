@@ -122,6 +122,24 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from baselines.dqn.train import DQNConfig, train
+
+    cfg = load_config(args.config, _overrides(args.set))
+    hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed)
+    if args.eval_every:
+        hp.eval_every = args.eval_every
+    run = train(cfg, hp, Path(args.out), resume=args.resume)
+    print(
+        f"trained {run.hp.algo} DQN for {run.step} steps ({run.episodes} episodes, "
+        f"{run.wall_s:.0f} s); held-out mean total time {run.last_eval:.1f} s; "
+        f"checkpoint in {args.out}"
+    )
+    return 0
+
+
 def cmd_traffic(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -167,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="run one day with a dispatcher and print its metrics")
     config_args(p)
-    p.add_argument("--policy", default="naive", help="random | naive")
+    p.add_argument("--policy", default="naive", help="random | naive | collective | eta | dqn:PATH")
     p.add_argument("--passengers", help="replay this CSV stream instead of drawing one")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.add_argument("--records", help="write one row per passenger to this CSV file")
@@ -183,6 +201,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
     p.set_defaults(run=cmd_evaluate)
+
+    p = sub.add_parser("train", help="train a shared or independent DQN")
+    config_args(p)
+    p.add_argument("--algo", default="shared", help="shared | independent")
+    p.add_argument("--steps", type=int, default=300_000, help="building steps to train for")
+    p.add_argument("--out", required=True, help="run folder for checkpoints and the log")
+    p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
+    p.add_argument("--eval-every", type=int, help="building steps between checkpoints")
+    p.set_defaults(run=cmd_train)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")
     config_args(p)

@@ -31,5 +31,5 @@ def test_simulated_round_trip_matches_theory_within_ten_percent():
     sim = measured_uppeak(env.sim.trace, cfg.building.lobby, (start + 600, start + 1200))
     assert 1 <= sim.P <= 16
     theory = cibse_uppeak(10, sim.P, 4, *config_times(cfg))
-    assert sim.RTT == pytest.approx(theory.RTT, rel=0.1)
-    assert sim.S == pytest.approx(theory.S, rel=0.1)
+    assert pytest.approx(theory.RTT, rel=0.1) == sim.RTT
+    assert pytest.approx(theory.S, rel=0.1) == sim.S

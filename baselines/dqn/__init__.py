@@ -1,0 +1,1 @@
+"""Shared-weight and independent DQN (PyTorch, vectorised with SuperSuit)."""

@@ -1,0 +1,67 @@
+"""The Q-network and its TD update (double DQN over legal actions, Huber loss)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+
+class QNetwork(nn.Module):
+    """An MLP from an observation to one Q-value per action. The observation is first
+    scaled to [0, 1] with the observation space's bounds (kept as buffers)."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, n_actions: int, hidden: tuple[int, ...]):
+        super().__init__()
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        span = np.where(high > low, high - low, 1.0)
+        self.register_buffer("span", torch.as_tensor(span, dtype=torch.float32))
+        layers: list[nn.Module] = []
+        size = len(low)
+        for width in hidden:
+            layers += [nn.Linear(size, width), nn.ReLU()]
+            size = width
+        layers.append(nn.Linear(size, n_actions))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net((obs - self.low) / self.span)
+
+
+def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """The best legal action per row."""
+    return q.masked_fill(~mask, -torch.inf).argmax(dim=1)
+
+
+def td_targets(q: QNetwork, q_target: QNetwork, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """``R + γ^dt · Q_target(s', argmax_{legal a'} Q(s', a'))``; ``discount`` is 0 after
+    a termination, so those targets are ``R`` alone."""
+    with torch.no_grad():
+        best = masked_argmax(q(batch["next_obs"]), batch["next_mask"])
+        value = q_target(batch["next_obs"]).gather(1, best[:, None]).squeeze(1)
+        return batch["reward"] + batch["discount"] * value
+
+
+def td_update(
+    q: QNetwork,
+    q_target: QNetwork,
+    optimizer: torch.optim.Optimizer,
+    batch: dict[str, torch.Tensor],
+    max_grad_norm: float,
+) -> tuple[float, float]:
+    """One gradient step of the Huber TD loss; returns (loss, mean Q of the taken actions)."""
+    target = td_targets(q, q_target, batch)
+    q_taken = q(batch["obs"]).gather(1, batch["action"][:, None]).squeeze(1)
+    loss = nn.functional.smooth_l1_loss(q_taken, target)
+    optimizer.zero_grad()
+    loss.backward()
+    nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm)
+    optimizer.step()
+    return float(loss.detach()), float(q_taken.detach().mean())
+
+
+def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
+    """Polyak averaging: ``target ← (1 - tau)·target + tau·source``."""
+    with torch.no_grad():
+        for t, s in zip(target.parameters(), source.parameters(), strict=True):
+            t.lerp_(s, tau)

@@ -1,0 +1,80 @@
+"""Semi-Markov transitions per car, from the step-by-step stream of a vector env.
+
+A car's transition runs from one of its real decisions to its next one (or to the end of
+the episode). Steps in between, where the car was busy, are folded into it: the reward is
+the discounted sum ``R = Σ_i γ^{τ_i} r_i`` of the team rewards, ``τ_i`` the seconds from
+the decision to the start of step ``i``, and the transition's discount is ``γ^τ`` over all
+the seconds it spans. A termination ends a transition with no bootstrap; a truncation
+bootstraps from the final observation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Transition:
+    """One SMDP transition of sub-env ``index`` (a car of one building copy)."""
+
+    index: int
+    obs: np.ndarray
+    action: int
+    reward: float  # discounted sum of the rewards it spans
+    dt: float  # simulated seconds it spans
+    discount: float  # γ^dt, or 0 after a termination
+    next_obs: np.ndarray
+    next_mask: np.ndarray
+
+
+class TransitionBuilder:
+    """Open transitions for ``n`` sub-envs; ``gamma`` is the discount per simulated second."""
+
+    def __init__(self, n: int, gamma: float) -> None:
+        self.gamma = gamma
+        self.open: list[list | None] = [None] * n  # [obs, action, reward, elapsed]
+
+    def start(self, index: int, obs: np.ndarray, action: int) -> None:
+        """Car ``index`` takes a real decision ``action`` at ``obs``."""
+        self.open[index] = [obs.copy(), int(action), 0.0, 0.0]
+
+    def step(
+        self,
+        rewards: np.ndarray,
+        dts: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+        deciding: np.ndarray,
+        next_obs: np.ndarray,
+        next_masks: np.ndarray,
+        final_obs: dict[int, tuple[np.ndarray, np.ndarray]],
+    ) -> list[Transition]:
+        """Fold one step into the open transitions; return those that closed.
+
+        ``next_obs``/``next_masks`` are what the step returned (after an automatic reset,
+        the new episode's first observation); ``final_obs[index]`` holds the last
+        observation and mask of a sub-env whose episode just ended.
+        """
+        closed = []
+        for i, pending in enumerate(self.open):
+            if pending is None:
+                continue
+            obs, action, reward, elapsed = pending
+            reward += self.gamma**elapsed * float(rewards[i])
+            elapsed += float(dts[i])
+            if terminated[i] or truncated[i] or deciding[i]:
+                if terminated[i]:
+                    discount, s2, m2 = 0.0, *final_obs[i]
+                elif truncated[i]:
+                    discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
+                else:
+                    discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
+                closed.append(
+                    Transition(i, obs, action, reward, elapsed, discount, s2.copy(), m2.copy())
+                )
+                self.open[i] = None
+            else:
+                pending[2], pending[3] = reward, elapsed
+        return closed

@@ -1,0 +1,322 @@
+"""Shared-weight and independent DQN for elevator groups, CleanRL style.
+
+Read top to bottom: hyperparameters, the vectorised buildings (SuperSuit), the networks,
+then one loop that acts (masked ε-greedy, batched), folds steps into semi-Markov
+transitions per car, learns (double DQN over legal actions, Huber loss, Polyak target),
+evaluates on held-out days, logs and checkpoints.
+
+``shared`` (Crites & Barto's RLp): one Q-network for every car, experience pooled.
+``independent`` (their RLd): one network and one replay buffer per car.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import supersuit as ss
+import torch
+
+from baselines.dqn.checkpoint import FORMAT, LOG, MODEL, STATE, save_atomic, versions
+from baselines.dqn.network import QNetwork, masked_argmax, soft_update, td_update
+from baselines.dqn.policy import DQNPolicy
+from baselines.dqn.replay import ReplayBuffer
+from baselines.dqn.smdp import TransitionBuilder
+from baselines.policy import run_episode
+from egcs.config import Config, fail
+from egcs.env import ElevatorEnv
+from egcs.sim import Action
+
+#: Training days are drawn from seeds at and above this, never from evaluation seeds.
+TRAIN_SEED_BASE = 10_000
+
+
+@dataclass
+class DQNConfig:
+    """Hyperparameters. The defaults are the ones that learned (see README)."""
+
+    algo: str = "shared"
+    """``shared`` (one network for all cars) or ``independent`` (one per car)."""
+    steps: int = 300_000
+    """Building steps to train for, summed over the vectorised copies."""
+    num_envs: int = 8
+    """Copies of the building stepped together (SuperSuit ``concat_vec_envs_v1``)."""
+    seed: int = 0
+    """Seeds the networks, exploration, replay sampling and the training days."""
+    observation: str = "group"
+    """Observation encoding trained on (``group`` adds time of day and hall-call ages)."""
+    gamma: float = 0.99
+    """Discount per simulated second: a transition spanning dt seconds is discounted γ^dt."""
+    learning_rate: float = 5e-4
+    """Adam step size."""
+    buffer_size: int = 100_000
+    """Replay capacity in transitions (per network)."""
+    batch_size: int = 256
+    """Transitions per gradient step."""
+    learning_starts: int = 2_000
+    """Transitions in a buffer before its network starts learning."""
+    train_every: int = 1
+    """Vector steps between gradient steps."""
+    tau: float = 0.005
+    """Polyak rate of the target network, per gradient step."""
+    epsilon_start: float = 1.0
+    """Initial chance of a random legal action at a decision."""
+    epsilon_end: float = 0.05
+    """Final chance of a random legal action."""
+    epsilon_fraction: float = 0.4
+    """Share of the steps over which ε falls linearly from start to end."""
+    reward_scale: float = 0.01
+    """Multiplies the env's team reward before learning (person-seconds are large)."""
+    max_grad_norm: float = 10.0
+    """Gradient clipping norm."""
+    hidden: tuple[int, ...] = (256, 256)
+    """Widths of the hidden layers."""
+    eval_every: int = 50_000
+    """Building steps between evaluations and checkpoints."""
+    eval_seeds: tuple[int, ...] = (900, 901)
+    """Held-out days for the periodic evaluation (never trained on)."""
+    torch_threads: int = 1
+    """CPU threads for torch (1 keeps runs reproducible and leaves a core to the env)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Free-form notes saved with the checkpoint."""
+
+    def check(self) -> None:
+        if self.algo not in ("shared", "independent"):
+            raise fail("--algo", "must be shared or independent", self.algo)
+        if self.steps < 1:
+            raise fail("--steps", "must be an integer >= 1", self.steps)
+
+
+def make_vec_env(config: Config, hp: DQNConfig):
+    """``num_envs`` copies of the building, every car a sub-env (SuperSuit)."""
+    env = ElevatorEnv(config)
+    vec = ss.pettingzoo_env_to_vec_env_v1(env)
+    return ss.concat_vec_envs_v1(vec, hp.num_envs, num_cpus=0, base_class="gymnasium")
+
+
+def epsilon(hp: DQNConfig, step: int) -> float:
+    span = max(1.0, hp.epsilon_fraction * hp.steps)
+    return max(hp.epsilon_end, hp.epsilon_start + (hp.epsilon_end - hp.epsilon_start) * step / span)
+
+
+class Run:
+    """Everything a training run owns; pickled whole into ``state.pt`` for ``--resume``."""
+
+    def __init__(self, config: Config, hp: DQNConfig) -> None:
+        self.config, self.hp = config, hp
+        torch.manual_seed(hp.seed)
+        self.rng = np.random.default_rng(hp.seed)
+        self.vec = make_vec_env(config, hp)
+        self.n_cars = config.n_cars
+        self.obs, self.infos = self.vec.reset(seed=TRAIN_SEED_BASE + 1000 * hp.seed)
+        space = self.vec.observation_space["observation"]
+        n_nets = 1 if hp.algo == "shared" else self.n_cars
+        self.q = [QNetwork(space.low, space.high, len(Action), hp.hidden) for _ in range(n_nets)]
+        self.q_target = [copy.deepcopy(q) for q in self.q]
+        self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
+        self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], len(Action)) for _ in self.q]
+        self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma)
+        self.returns = np.zeros(hp.num_envs)  # running team return per building copy
+        self.step = 0  # building steps so far
+        self.episodes = 0
+        self.last = {"loss": float("nan"), "q": float("nan"), "return": float("nan")}
+        self.last_eval: float = float("nan")
+        self.log: list[dict[str, Any]] = []
+        self.wall_s = 0.0
+
+    def net_of(self, sub_env: int) -> int:
+        """Which network a sub-env (car ``sub_env % n`` of a building copy) uses."""
+        return 0 if len(self.q) == 1 else sub_env % self.n_cars
+
+    # --- acting --------------------------------------------------------------------
+
+    def act(self, eps: float) -> np.ndarray:
+        """Masked ε-greedy for the deciding cars, batched per network; IDLE for the busy."""
+        x = self.obs["observation"]
+        masks = self.obs["action_mask"].astype(bool)
+        deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
+        actions = np.zeros(len(x), dtype=np.int64)
+        for k, q in enumerate(self.q):
+            rows = [j for j in np.flatnonzero(deciding) if self.net_of(j) == k]
+            if not rows:
+                continue
+            with torch.no_grad():
+                values = q(torch.as_tensor(x[rows]))
+                greedy = masked_argmax(values, torch.as_tensor(masks[rows])).numpy()
+            explore = self.rng.random(len(rows)) < eps
+            for j, g, e in zip(rows, greedy, explore, strict=True):
+                actions[j] = self.rng.choice(np.flatnonzero(masks[j])) if e else g
+                self.builder.start(j, x[j], actions[j])
+        return actions
+
+    # --- one vector step -----------------------------------------------------------
+
+    def env_step(self, actions: np.ndarray) -> None:
+        obs, rewards, terms, truncs, infos = self.vec.step(actions)
+        terms, truncs = terms.astype(bool), truncs.astype(bool)
+        final = {
+            j: (
+                infos[j]["terminal_observation"]["observation"],
+                infos[j]["terminal_observation"]["action_mask"].astype(bool),
+            )
+            for j in np.flatnonzero(terms | truncs)
+        }
+        closed = self.builder.step(
+            rewards,
+            np.array([info["dt"] for info in infos]),
+            terms,
+            truncs,
+            np.array([info["deciding"] for info in infos], dtype=bool),
+            obs["observation"],
+            obs["action_mask"].astype(bool),
+            final,
+        )
+        for t in closed:
+            self.buffers[self.net_of(t.index)].add(t, self.hp.reward_scale)
+        per_building = rewards.reshape(self.hp.num_envs, self.n_cars)[:, 0]
+        self.returns += per_building
+        ended = (terms | truncs).reshape(self.hp.num_envs, self.n_cars).all(axis=1)
+        for b in np.flatnonzero(ended):
+            self.last["return"] = float(self.returns[b])
+            self.returns[b] = 0.0
+            self.episodes += 1
+        self.obs, self.infos = obs, infos
+        self.step += self.hp.num_envs
+
+    def learn(self) -> None:
+        for q, target, opt, buf in zip(
+            self.q, self.q_target, self.optimizers, self.buffers, strict=True
+        ):
+            if buf.size < self.hp.learning_starts:
+                continue
+            sample = buf.sample(self.hp.batch_size, self.rng)
+            batch = {k: torch.as_tensor(v) for k, v in sample.items()}
+            loss, mean_q = td_update(q, target, opt, batch, self.hp.max_grad_norm)
+            soft_update(target, q, self.hp.tau)
+            self.last["loss"], self.last["q"] = loss, mean_q
+
+    # --- evaluation, logs, checkpoints ----------------------------------------------
+
+    def evaluate(self) -> float:
+        """Mean total time (s) of the greedy policy on the held-out evaluation days."""
+        totals = []
+        for seed in self.hp.eval_seeds:
+            env = ElevatorEnv(self.config)
+            policy = DQNPolicy(env, self.q, self.hp.observation)
+            totals.append(run_episode(env, policy, seed=seed)["mean_total_s"])
+        self.last_eval = float(np.mean(totals))
+        return self.last_eval
+
+    def model_payload(self) -> dict[str, Any]:
+        hp = dataclasses.asdict(self.hp)
+        hp["hidden"] = list(self.hp.hidden)
+        hp["eval_seeds"] = list(self.hp.eval_seeds)
+        return {
+            "format": FORMAT,
+            "algo": self.hp.algo,
+            "config": self.config.to_dict(),
+            "hyperparameters": hp,
+            "observation": self.hp.observation,
+            "layout": list(ElevatorEnv(self.config).observe.layout),
+            "step": self.step,
+            "versions": versions(),
+            "networks": [q.state_dict() for q in self.q],
+        }
+
+    def checkpoint(self, out: Path) -> None:
+        save_atomic(self.model_payload(), out / MODEL)
+        state = {
+            "format": FORMAT,
+            "run": self,
+            "torch_rng": torch.get_rng_state(),
+        }
+        save_atomic(state, out / STATE)
+        tmp = out / (LOG + ".tmp")
+        with open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(self.log[0]) if self.log else ["step"])
+            writer.writeheader()
+            writer.writerows(self.log)
+        tmp.replace(out / LOG)
+
+
+def load_run(out: Path) -> Run:
+    """The run saved in ``out/state.pt``, ready to continue."""
+    path = out / STATE
+    if not path.is_file():
+        raise fail("--resume", "no state.pt to resume from in the run folder", str(out))
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        run = state["run"]
+    except Exception:  # noqa: BLE001 - a damaged pickle fails in many ways
+        raise fail("--resume", "state.pt is corrupt or truncated", str(path)) from None
+    if state.get("format") != FORMAT or not isinstance(run, Run):
+        raise fail("--resume", f"not an {FORMAT} training state", str(path))
+    torch.set_rng_state(state["torch_rng"])
+    return run
+
+
+def train(
+    config: Config,
+    hp: DQNConfig,
+    out: Path,
+    resume: bool = False,
+    progress: bool = True,
+) -> Run:
+    """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``."""
+    hp.check()
+    torch.set_num_threads(hp.torch_threads)
+    config = config.replace({"env.observation": hp.observation})
+    out.mkdir(parents=True, exist_ok=True)
+    run = load_run(out) if resume else Run(config, hp)
+    if resume:
+        run.hp = dataclasses.replace(run.hp, steps=hp.steps)  # allow extending a run
+    hp = run.hp
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
+    next_eval = (run.step // hp.eval_every + 1) * hp.eval_every
+    started = time.perf_counter() - run.wall_s
+    while run.step < hp.steps:
+        eps = epsilon(hp, run.step)
+        run.env_step(run.act(eps))
+        vector_steps = run.step // hp.num_envs
+        if vector_steps % hp.train_every == 0:
+            run.learn()
+        if run.step >= next_eval or run.step >= hp.steps:
+            next_eval += hp.eval_every
+            run.evaluate()
+            run.wall_s = time.perf_counter() - started
+            run.log.append(
+                {
+                    "step": run.step,
+                    "episodes": run.episodes,
+                    "epsilon": round(eps, 4),
+                    "loss": run.last["loss"],
+                    "mean_q": run.last["q"],
+                    "last_return": run.last["return"],
+                    "eval_mean_total_s": run.last_eval,
+                    "transitions": sum(b.size for b in run.buffers),
+                    "wall_s": round(run.wall_s, 1),
+                }
+            )
+            run.checkpoint(out)
+        if bar is not None:
+            bar.update(hp.num_envs)
+            if vector_steps % 50 == 0:
+                bar.set_postfix(
+                    eps=f"{eps:.2f}",
+                    loss=f"{run.last['loss']:.3g}",
+                    ret=f"{run.last['return']:.4g}",
+                    eval=f"{run.last_eval:.1f}",
+                )
+    if bar is not None:
+        bar.close()
+    return run
