@@ -135,7 +135,7 @@ def evaluate(
     """Run every policy and the base-line on every seed. Returns the results object
     (the ``--json`` content) and the raw runs per policy (for plots)."""
     for name in policies:
-        check_policy_name(name)
+        check_policy_name(name, config)
     names = [*policies, BASELINE]
     tasks = [Task(config, n, s, keep_trace and s == seeds[0]) for n in names for s in seeds]
     workers = workers or os.cpu_count() or 1

@@ -62,15 +62,19 @@ def _eta(env: Any, seed: int | None) -> Policy:
 FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective, "eta": _eta}
 
 
-def check_policy_name(name: str) -> None:
-    """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name`` (for
-    ``dqn:PATH``, unless the checkpoint file or run folder exists)."""
+def check_policy_name(name: str, config: Any = None) -> None:
+    """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``. For
+    ``dqn:PATH`` the checkpoint must exist and, given a ``config``, load and fit it."""
     if name.startswith("dqn:"):
         from pathlib import Path
 
         path = Path(name[4:])
         if not (path / "model.pt").is_file() and not path.is_file():
             raise ConfigError(f"policy: no DQN checkpoint at {str(path)!r} (got {name!r})")
+        if config is not None:
+            from baselines.dqn.checkpoint import check_fits, load_model
+
+            check_fits(load_model(path), config, name)
         return
     if name not in FACTORIES:
         choices = ", ".join([*FACTORIES, "dqn:PATH"])

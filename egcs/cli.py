@@ -37,8 +37,8 @@ PAPER_LOG = (
 )
 
 
-def _overrides(assignments: Sequence[str] | None) -> dict[str, Any]:
-    return dict(parse_assignment(text) for text in assignments or ())
+def _overrides(assignments: Sequence[str] | None, where: str = "--set") -> dict[str, Any]:
+    return dict(parse_assignment(text, where) for text in assignments or ())
 
 
 def _json_safe(value: Any) -> Any:
@@ -128,9 +128,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from baselines.dqn.train import DQNConfig, train
 
     cfg = load_config(args.config, _overrides(args.set))
-    hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed)
-    if args.eval_every:
-        hp.eval_every = args.eval_every
+    hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed).replace(
+        _overrides(args.hp, "--hp")
+    )
     run = train(cfg, hp, Path(args.out), resume=args.resume)
     print(
         f"trained {run.hp.algo} DQN for {run.step} steps ({run.episodes} episodes, "
@@ -208,7 +208,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=300_000, help="building steps to train for")
     p.add_argument("--out", required=True, help="run folder for checkpoints and the log")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
-    p.add_argument("--eval-every", type=int, help="building steps between checkpoints")
+    p.add_argument(
+        "--hp",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a hyperparameter of baselines.dqn.train.DQNConfig (repeatable)",
+    )
     p.set_defaults(run=cmd_train)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")

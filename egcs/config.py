@@ -330,11 +330,11 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> None:
         data[section][key] = value
 
 
-def parse_assignment(text: str) -> tuple[str, Any]:
+def parse_assignment(text: str, where: str = "--set") -> tuple[str, Any]:
     """Parse a CLI ``--set key=value``; the value is read as YAML (``4``, ``null``, ``[1,2]``)."""
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
-        raise fail("--set", "must look like section.key=value", text)
+        raise fail(where, "must look like key=value", text)
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError:

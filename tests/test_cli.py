@@ -92,7 +92,7 @@ def test_configs_lists_every_bundled_config(capsys):
             ["--set", "building.flors=3"],
             "error: building.flors: unknown key, did you mean 'floors'?",
         ),
-        (["--set", "nonsense"], "error: --set: must look like section.key=value"),
+        (["--set", "nonsense"], "error: --set: must look like key=value"),
         (["--config", "nope"], "error: config: no such bundled config or file"),
         (["--policy", "smart"], "error: policy: unknown policy"),
         (["--passengers", "/no/such.csv"], "error: traffic.path: cannot read file"),

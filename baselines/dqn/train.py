@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import csv
 import dataclasses
+import difflib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +32,7 @@ from baselines.dqn.smdp import TransitionBuilder
 from baselines.policy import run_episode
 from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
+from egcs.observations import OBSERVATIONS
 from egcs.sim import Action
 
 #: Training days are drawn from seeds at and above this, never from evaluation seeds.
@@ -69,8 +71,9 @@ class DQNConfig:
     """Initial chance of a random legal action at a decision."""
     epsilon_end: float = 0.05
     """Final chance of a random legal action."""
-    epsilon_fraction: float = 0.4
-    """Share of the steps over which ε falls linearly from start to end."""
+    epsilon_decay_steps: int = 120_000
+    """Building steps over which ε falls linearly from start to end (a fixed count, so
+    that extending a run with ``--resume`` does not change its past)."""
     reward_scale: float = 0.01
     """Multiplies the env's team reward before learning (person-seconds are large)."""
     max_grad_norm: float = 10.0
@@ -91,6 +94,29 @@ class DQNConfig:
             raise fail("--algo", "must be shared or independent", self.algo)
         if self.steps < 1:
             raise fail("--steps", "must be an integer >= 1", self.steps)
+        if self.observation not in OBSERVATIONS:
+            raise fail(
+                "--hp observation", f"must be one of {', '.join(OBSERVATIONS)}", self.observation
+            )
+
+    def replace(self, overrides: dict[str, Any]) -> DQNConfig:
+        """A copy with ``--hp key=value`` overrides, each checked against the field's type."""
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        values = {}
+        for key, value in overrides.items():
+            if key not in fields:
+                close = difflib.get_close_matches(key, list(fields), n=1)
+                hint = f", did you mean '{close[0]}'?" if close else ""
+                raise fail(f"--hp {key}", f"unknown hyperparameter{hint}", value)
+            default = getattr(self, key)
+            if isinstance(default, tuple):
+                value = tuple(value) if isinstance(value, (list, tuple)) else (value,)
+            kind = type(default)
+            ok = isinstance(value, kind) or (kind is float and isinstance(value, int))
+            if not ok or isinstance(value, bool) != isinstance(default, bool):
+                raise fail(f"--hp {key}", f"must be a {kind.__name__}", value)
+            values[key] = kind(value) if kind is float else value
+        return dataclasses.replace(self, **values)
 
 
 def make_vec_env(config: Config, hp: DQNConfig):
@@ -101,8 +127,9 @@ def make_vec_env(config: Config, hp: DQNConfig):
 
 
 def epsilon(hp: DQNConfig, step: int) -> float:
-    span = max(1.0, hp.epsilon_fraction * hp.steps)
-    return max(hp.epsilon_end, hp.epsilon_start + (hp.epsilon_end - hp.epsilon_start) * step / span)
+    """Linear from ``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_steps``."""
+    frac = min(1.0, step / max(1, hp.epsilon_decay_steps))
+    return hp.epsilon_start + (hp.epsilon_end - hp.epsilon_start) * frac
 
 
 class Run:

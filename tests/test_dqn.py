@@ -1,0 +1,173 @@
+"""DQN pieces: the TD target by hand, the SMDP transition builder on a scripted episode,
+and `egcs train` smoke runs (checkpoint, evaluate, resume, refusal of bad checkpoints)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from baselines.dqn.network import QNetwork, td_targets, td_update
+from baselines.dqn.smdp import TransitionBuilder
+from egcs.cli import main
+
+
+def constant_network(values: list[float]) -> QNetwork:
+    """A linear Q-network that returns ``values`` whatever the observation."""
+    net = QNetwork(np.zeros(3), np.ones(3), 5, hidden=())
+    with torch.no_grad():
+        net.net[0].weight.zero_()
+        net.net[0].bias.copy_(torch.tensor(values))
+    return net
+
+
+def batch(discount: float, mask: list[bool]) -> dict[str, torch.Tensor]:
+    return {
+        "obs": torch.zeros(1, 3),
+        "action": torch.tensor([1]),
+        "reward": torch.tensor([1.0]),
+        "discount": torch.tensor([discount]),
+        "next_obs": torch.zeros(1, 3),
+        "next_mask": torch.tensor([mask]),
+    }
+
+
+def test_td_target_masked_double_dqn_by_hand():
+    online = constant_network([1.0, 2.0, 3.0, 4.0, 5.0])
+    target = constant_network([10.0, 20.0, 30.0, 40.0, 50.0])
+    legal = [True, False, True, False, False]  # best legal action by the online net: 2
+    gamma_dt = 0.99**5.0
+    y = td_targets(online, target, batch(gamma_dt, legal))
+    assert float(y) == pytest.approx(1.0 + gamma_dt * 30.0)
+    # a truncated transition bootstraps the same way; a terminal one does not
+    assert float(td_targets(online, target, batch(0.0, legal))) == 1.0
+    # all legal: the online net's argmax (4) picks the target's 50
+    assert float(td_targets(online, target, batch(0.5, [True] * 5))) == pytest.approx(26.0)
+
+
+def test_one_gradient_step_moves_q_toward_the_target():
+    online = constant_network([1.0, 2.0, 3.0, 4.0, 5.0])
+    target = constant_network([10.0, 20.0, 30.0, 40.0, 50.0])
+    b = batch(0.9, [True, False, True, False, False])
+    y = float(td_targets(online, target, b))
+    with torch.no_grad():
+        before = float(online(b["obs"])[0, 1])
+    optimizer = torch.optim.SGD(online.parameters(), lr=0.1)
+    td_update(online, target, optimizer, b, max_grad_norm=10.0)
+    with torch.no_grad():
+        after = float(online(b["obs"])[0, 1])
+    assert before < after < y
+
+
+def test_transition_builder_on_a_scripted_episode():
+    g = 0.9
+    builder = TransitionBuilder(2, gamma=g)
+    s0, s1 = np.array([0.0]), np.array([1.0])
+    m = np.ones((2, 5), dtype=bool)
+    builder.start(0, s0, action=3)
+    builder.start(1, s0, action=1)
+    # step 1: 2 s, reward -1; car 0 busy, car 1 decides again
+    nxt = np.array([[10.0], [11.0]])
+    out = builder.step(
+        np.array([-1.0, -1.0]), np.array([2.0, 2.0]), np.zeros(2, bool), np.zeros(2, bool),
+        np.array([False, True]), nxt, m, {},
+    )  # fmt: skip
+    assert [(t.index, t.action, t.reward, t.dt, t.discount) for t in out] == [
+        (1, 1, -1.0, 2.0, g**2)
+    ]
+    assert out[0].next_obs.tolist() == [11.0]
+    builder.start(1, s1, action=4)
+    # step 2: 3 s, reward -2; the episode is truncated: both close on the final observation
+    final = {0: (np.array([20.0]), m[0]), 1: (np.array([21.0]), m[1])}
+    out = builder.step(
+        np.array([-2.0, -2.0]), np.array([3.0, 3.0]), np.zeros(2, bool), np.ones(2, bool),
+        np.array([True, True]), np.array([[0.0], [0.0]]), m, final,
+    )  # fmt: skip
+    car0, car1 = out
+    assert (car0.index, car0.action, car0.dt) == (0, 3, 5.0)
+    assert car0.reward == pytest.approx(-1.0 + g**2 * -2.0)  # discounted from its decision
+    assert car0.discount == pytest.approx(g**5) and car0.next_obs.tolist() == [20.0]
+    assert (car1.reward, car1.dt, car1.discount) == (-2.0, 3.0, pytest.approx(g**3))
+    # a termination closes with no bootstrap
+    builder.start(0, s0, action=0)
+    out = builder.step(
+        np.array([-4.0, 0.0]), np.array([1.0, 1.0]), np.array([True, True]), np.zeros(2, bool),
+        np.array([True, True]), np.array([[0.0], [0.0]]), m, final,
+    )  # fmt: skip
+    assert [(t.index, t.reward, t.discount) for t in out] == [(0, -4.0, 0.0)]
+
+
+SMALL = [
+    "--config", "paper",
+    "--set", "building.cars=2",
+    "--set", "traffic.profile=uniform",
+    "--set", "traffic.rate_per_s=0.05",
+    "--set", "traffic.duration_s=400",
+    "--set", "env.end_s=28200",
+]  # fmt: skip
+FAST = ["--hp", "learning_starts=64", "--hp", "batch_size=32", "--hp", "num_envs=2",
+        "--hp", "buffer_size=2000", "--hp", "hidden=[32]", "--hp", "eval_seeds=[900]",
+        "--hp", "epsilon_decay_steps=300"]  # fmt: skip
+
+
+def train(out, algo, steps, *extra):
+    args = ["train", *SMALL, *FAST, "--algo", algo, "--steps", str(steps), "--out", str(out)]
+    return main([*args, "--hp", "eval_every=200", *extra])
+
+
+def weights(path):
+    payload = torch.load(path / "model.pt", weights_only=True)
+    return [torch.cat([p.flatten() for p in net.values()]) for net in payload["networks"]]
+
+
+@pytest.mark.parametrize("algo", ["shared", "independent"])
+def test_train_writes_a_checkpoint_that_evaluate_loads(tmp_path, capsys, algo):
+    out = tmp_path / algo
+    assert train(out, algo, 400) == 0
+    assert {p.name for p in out.iterdir()} >= {"model.pt", "state.pt", "log.csv"}
+    assert len(weights(out)) == (1 if algo == "shared" else 2)
+    capsys.readouterr()
+    args = ["evaluate", *SMALL, "--policies", f"naive,dqn:{out}", "--seeds", "0:2", "--json"]
+    assert main([*args, "--workers", "1"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    metrics = results["policies"][f"dqn:{out}"]["per_seed"]
+    assert len(metrics) == 2
+    assert all(
+        m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"] for m in metrics
+    )
+
+
+def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    assert train(straight, "shared", 600) == 0
+    assert train(resumed, "shared", 400) == 0
+    assert train(resumed, "shared", 600, "--resume") == 0
+    for a, b in zip(weights(straight), weights(resumed), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_bad_checkpoints_are_refused_with_one_line(tmp_path):
+    out = tmp_path / "run"
+    assert train(out, "shared", 200) == 0
+    corrupt = tmp_path / "corrupt"
+    shutil.copytree(out, corrupt)
+    data = (corrupt / "model.pt").read_bytes()
+    (corrupt / "model.pt").write_bytes(data[: len(data) // 2])
+    cases = [
+        (["--policies", f"dqn:{corrupt}"], "corrupt or truncated"),
+        (["--policies", f"dqn:{out}", "--set", "building.floors=9"], "trained for 8 floors"),
+        (["--policies", f"dqn:{out}", "--set", "building.cars=3"], "observation layout differs"),
+        (["--policies", f"dqn:{tmp_path / 'nothing'}"], "no DQN checkpoint"),
+    ]
+    for extra, message in cases:
+        cmd = [sys.executable, "-m", "egcs.cli", "evaluate", *SMALL, "--seeds", "0", *extra]
+        result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+        assert "Traceback" not in result.stderr
+    assert main(["train", *SMALL, "--out", str(tmp_path / "x"), "--hp", "gama=0.9"]) == 2
