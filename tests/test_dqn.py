@@ -21,8 +21,8 @@ def constant_network(values: list[float]) -> QNetwork:
     """A linear Q-network that returns ``values`` whatever the observation."""
     net = QNetwork(np.zeros(3), np.ones(3), 5, hidden=())
     with torch.no_grad():
-        net.net[0].weight.zero_()
-        net.net[0].bias.copy_(torch.tensor(values))
+        net.head.weight.zero_()
+        net.head.bias.copy_(torch.tensor(values))
     return net
 
 
@@ -171,3 +171,26 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path):
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
         assert "Traceback" not in result.stderr
     assert main(["train", *SMALL, "--out", str(tmp_path / "x"), "--hp", "gama=0.9"]) == 2
+
+
+def test_constraints_remove_the_silly_choices():
+    import egcs
+    from baselines.dqn.constraints import sensible_actions
+    from egcs.sim import Action
+
+    env = egcs.parallel_env("paper")
+    rows = [(27000.0, 1, 3, 80.0), (27000.0, 5, 8, 70.0)]
+    obs, _ = env.reset(options={"passengers": rows})
+    allowed = lambda: [Action(a).name for a in np.flatnonzero(sensible_actions(env.building, 0))]  # noqa: E731
+    assert allowed() == ["IDLE", "OPEN_UP", "UP"]  # empty at rest: free, open only for a call
+    env.step({"car_0": Action.OPEN_UP})
+    assert allowed() == ["UP"]  # riders aboard, bound up: carry on
+    env.step({"car_0": Action.UP})
+    assert allowed() == ["UP"]  # floor 2: nobody gets on or off, a loaded car may not stop
+    env.step({"car_0": Action.UP})
+    assert allowed() == ["OPEN_UP"]  # floor 3: the rider wants off
+    env.step({"car_0": Action.OPEN_UP})
+    env.step({"car_0": Action.UP})
+    assert allowed() == ["IDLE", "UP"]  # empty and moving: may stop (to park or turn round)
+    env.step({"car_0": Action.UP})
+    assert allowed() == ["IDLE", "OPEN_UP", "UP"]  # floor 5 has an up call

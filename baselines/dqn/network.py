@@ -9,9 +9,19 @@ from torch import nn
 
 class QNetwork(nn.Module):
     """An MLP from an observation to one Q-value per action. The observation is first
-    scaled to [0, 1] with the observation space's bounds (kept as buffers)."""
+    scaled to [0, 1] with the observation space's bounds (kept as buffers). With
+    ``dueling`` the head splits into a state value and action advantages (Wang et al.
+    2016): in a lift the value of a state (how many people wait) dwarfs the differences
+    between actions, and the split lets the net learn those differences directly."""
 
-    def __init__(self, low: np.ndarray, high: np.ndarray, n_actions: int, hidden: tuple[int, ...]):
+    def __init__(
+        self,
+        low: np.ndarray,
+        high: np.ndarray,
+        n_actions: int,
+        hidden: tuple[int, ...],
+        dueling: bool = False,
+    ):
         super().__init__()
         self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
         span = np.where(high > low, high - low, 1.0)
@@ -21,11 +31,16 @@ class QNetwork(nn.Module):
         for width in hidden:
             layers += [nn.Linear(size, width), nn.ReLU()]
             size = width
-        layers.append(nn.Linear(size, n_actions))
-        self.net = nn.Sequential(*layers)
+        self.body = nn.Sequential(*layers)
+        self.head = nn.Linear(size, n_actions)
+        self.value = nn.Linear(size, 1) if dueling else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net((obs - self.low) / self.span)
+        h = self.body((obs - self.low) / self.span)
+        q = self.head(h)
+        if self.value is None:
+            return q
+        return self.value(h) + q - q.mean(dim=1, keepdim=True)
 
 
 def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

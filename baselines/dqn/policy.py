@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from baselines.dqn.checkpoint import check_fits, load_model
+from baselines.dqn.constraints import sensible_actions
 from baselines.dqn.network import QNetwork, masked_argmax
 from egcs.observations import OBSERVATIONS
 from egcs.sim import Action
@@ -18,7 +19,7 @@ def build_networks(payload: dict[str, Any], space) -> list[QNetwork]:
     hp = payload["hyperparameters"]
     nets = []
     for state in payload["networks"]:
-        net = QNetwork(space.low, space.high, len(Action), tuple(hp["hidden"]))
+        net = QNetwork(space.low, space.high, len(Action), tuple(hp["hidden"]), hp["dueling"])
         net.load_state_dict(state)
         net.eval()
         nets.append(net)
@@ -30,10 +31,13 @@ class DQNPolicy:
     observation encoding it was trained on from the building, so it also runs on a config
     whose own encoding differs; masks come from the env's observations."""
 
-    def __init__(self, env: Any, networks: list[QNetwork], observation: str) -> None:
+    def __init__(
+        self, env: Any, networks: list[QNetwork], observation: str, constrained: bool
+    ) -> None:
         self.env = env.unwrapped
         self.networks = networks
         self.observe = OBSERVATIONS[observation](self.env.config)
+        self.constrained = constrained
 
     @classmethod
     def load(cls, path: str | Path, env: Any) -> DQNPolicy:
@@ -41,7 +45,8 @@ class DQNPolicy:
         check_fits(payload, env.unwrapped.config, f"dqn:{path}")
         torch.set_num_threads(1)
         observe = OBSERVATIONS[payload["observation"]](env.unwrapped.config)
-        return cls(env, build_networks(payload, observe.space), payload["observation"])
+        nets = build_networks(payload, observe.space)
+        return cls(env, nets, payload["observation"], payload["hyperparameters"]["constrained"])
 
     def reset(self, seed: int | None = None) -> None:
         pass
@@ -54,7 +59,11 @@ class DQNPolicy:
         if not deciding:
             return actions
         vectors = self.observe(sim)
-        masks = np.array([obs[agents[i]]["action_mask"] for i in deciding], dtype=bool)
+        if self.constrained:
+            building = self.env.building
+            masks = np.array([sensible_actions(building, i) for i in deciding])
+        else:
+            masks = np.array([obs[agents[i]]["action_mask"] for i in deciding], dtype=bool)
         x = torch.as_tensor(np.stack([vectors[i] for i in deciding]))
         with torch.no_grad():
             if len(self.networks) == 1:

@@ -25,15 +25,17 @@ import supersuit as ss
 import torch
 
 from baselines.dqn.checkpoint import FORMAT, LOG, MODEL, STATE, save_atomic, versions
+from baselines.dqn.constraints import sensible_actions
 from baselines.dqn.network import QNetwork, masked_argmax, soft_update, td_update
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
-from baselines.policy import run_episode
+from baselines.policy import make_policy, run_episode
 from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
 from egcs.observations import OBSERVATIONS
 from egcs.sim import Action
+from egcs.traffic import Passengers, generate
 
 #: Training days are drawn from seeds at and above this, never from evaluation seeds.
 TRAIN_SEED_BASE = 10_000
@@ -53,6 +55,10 @@ class DQNConfig:
     """Seeds the networks, exploration, replay sampling and the training days."""
     observation: str = "group"
     """Observation encoding trained on (``group`` adds time of day and hall-call ages)."""
+    window_s: float = 3600.0
+    """Train on windows of the day this long (0: whole days); see ``WindowedEnv``."""
+    drain_s: float = 1800.0
+    """How long a training window runs on after its last arrival, at most (s)."""
     gamma: float = 0.99
     """Discount per simulated second: a transition spanning dt seconds is discounted γ^dt."""
     learning_rate: float = 5e-4
@@ -80,6 +86,17 @@ class DQNConfig:
     """Gradient clipping norm."""
     hidden: tuple[int, ...] = (256, 256)
     """Widths of the hidden layers."""
+    dueling: bool = True
+    """Split the head into state value and action advantages."""
+    guide: str = "naive"
+    """Dispatcher that exploration leans on ("" for none): an exploring car takes its
+    action with chance ``guide_share``, else a uniform legal action. The greedy policy
+    that is evaluated never consults it."""
+    guide_share: float = 0.8
+    """Share of exploring decisions that follow ``guide``."""
+    constrained: bool = True
+    """Apply Crites & Barto's hard constraints (``baselines.dqn.constraints``) on top of
+    the env's mask, when acting and in the targets."""
     eval_every: int = 50_000
     """Building steps between evaluations and checkpoints."""
     eval_seeds: tuple[int, ...] = (900, 901)
@@ -109,6 +126,8 @@ class DQNConfig:
                 hint = f", did you mean '{close[0]}'?" if close else ""
                 raise fail(f"--hp {key}", f"unknown hyperparameter{hint}", value)
             default = getattr(self, key)
+            if isinstance(default, str) and value is None:
+                value = ""  # `--hp guide=` switches a named helper off
             if isinstance(default, tuple):
                 value = tuple(value) if isinstance(value, (list, tuple)) else (value,)
             kind = type(default)
@@ -119,9 +138,38 @@ class DQNConfig:
         return dataclasses.replace(self, **values)
 
 
+class WindowedEnv(ElevatorEnv):
+    """The building, but every episode is a window of ``window_s`` seconds of a day: the
+    day is drawn as usual, the window starts where a passenger picked at random arrives
+    (so busy hours come up more often) minus up to a window, the cars start empty at
+    their start floors, and the episode is cut off ``drain_s`` after the window closes."""
+
+    def __init__(self, config: Config, window_s: float, drain_s: float) -> None:
+        super().__init__(config)
+        self.day_config, self.window_s, self.drain_s = self.config, window_s, drain_s
+
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        day = generate(self.day_config, self._rng)
+        if not len(day):
+            self.config = self.day_config
+            return super().reset(options={"passengers": day})
+        pick = day.time_s[self._rng.integers(len(day))]
+        start = max(self.day_config.traffic.start_s, pick - self._rng.uniform(0, self.window_s))
+        keep = (day.time_s >= start) & (day.time_s < start + self.window_s)
+        stream = Passengers(*(column[keep] for column in dataclasses.astuple(day)))
+        end = start + self.window_s + self.drain_s
+        self.config = self.day_config.replace({"traffic.start_s": start, "env.end_s": end})
+        return super().reset(options={"passengers": stream})
+
+
 def make_vec_env(config: Config, hp: DQNConfig):
     """``num_envs`` copies of the building, every car a sub-env (SuperSuit)."""
-    env = ElevatorEnv(config)
+    if hp.window_s > 0:
+        env: ElevatorEnv = WindowedEnv(config, hp.window_s, hp.drain_s)
+    else:
+        env = ElevatorEnv(config)
     vec = ss.pettingzoo_env_to_vec_env_v1(env)
     return ss.concat_vec_envs_v1(vec, hp.num_envs, num_cpus=0, base_class="gymnasium")
 
@@ -144,7 +192,12 @@ class Run:
         self.obs, self.infos = self.vec.reset(seed=TRAIN_SEED_BASE + 1000 * hp.seed)
         space = self.vec.observation_space["observation"]
         n_nets = 1 if hp.algo == "shared" else self.n_cars
-        self.q = [QNetwork(space.low, space.high, len(Action), hp.hidden) for _ in range(n_nets)]
+        self.q = [
+            QNetwork(space.low, space.high, len(Action), hp.hidden, hp.dueling)
+            for _ in range(n_nets)
+        ]
+        self.buildings = [v.par_env for v in self.vec.vec_envs]  # the envs inside SuperSuit
+        self.guides = [make_policy(hp.guide, env, hp.seed) for env in self.buildings if hp.guide]
         self.q_target = [copy.deepcopy(q) for q in self.q]
         self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], len(Action)) for _ in self.q]
@@ -154,6 +207,7 @@ class Run:
         self.episodes = 0
         self.last = {"loss": float("nan"), "q": float("nan"), "return": float("nan")}
         self.last_eval: float = float("nan")
+        self.last_delivered: float = float("nan")
         self.log: list[dict[str, Any]] = []
         self.wall_s = 0.0
 
@@ -163,12 +217,22 @@ class Run:
 
     # --- acting --------------------------------------------------------------------
 
+    def masks(self, env_masks: np.ndarray, deciding: np.ndarray) -> np.ndarray:
+        """The env's masks, narrowed by the constraints for the deciding cars."""
+        masks = env_masks.astype(bool)
+        if self.hp.constrained:
+            for j in np.flatnonzero(deciding):
+                b, car = divmod(j, self.n_cars)
+                masks[j] = sensible_actions(self.buildings[b].building, car)
+        return masks
+
     def act(self, eps: float) -> np.ndarray:
         """Masked ε-greedy for the deciding cars, batched per network; IDLE for the busy."""
         x = self.obs["observation"]
-        masks = self.obs["action_mask"].astype(bool)
         deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
+        masks = self.masks(self.obs["action_mask"], deciding)
         actions = np.zeros(len(x), dtype=np.int64)
+        guided: dict[int, dict[str, int]] = {}  # building copy -> its guide's actions
         for k, q in enumerate(self.q):
             rows = [j for j in np.flatnonzero(deciding) if self.net_of(j) == k]
             if not rows:
@@ -178,7 +242,17 @@ class Run:
                 greedy = masked_argmax(values, torch.as_tensor(masks[rows])).numpy()
             explore = self.rng.random(len(rows)) < eps
             for j, g, e in zip(rows, greedy, explore, strict=True):
-                actions[j] = self.rng.choice(np.flatnonzero(masks[j])) if e else g
+                if not e:
+                    actions[j] = g
+                elif self.guides and self.rng.random() < self.hp.guide_share:
+                    b, car = divmod(j, self.n_cars)
+                    if b not in guided:
+                        guided[b] = self.guides[b].act({}, {})
+                    actions[j] = guided[b][self.buildings[b].possible_agents[car]]
+                    if not masks[j][actions[j]]:  # the guide broke a constraint
+                        actions[j] = self.rng.choice(np.flatnonzero(masks[j]))
+                else:
+                    actions[j] = self.rng.choice(np.flatnonzero(masks[j]))
                 self.builder.start(j, x[j], actions[j])
         return actions
 
@@ -194,14 +268,15 @@ class Run:
             )
             for j in np.flatnonzero(terms | truncs)
         }
+        deciding = np.array([info["deciding"] for info in infos], dtype=bool)
         closed = self.builder.step(
             rewards,
             np.array([info["dt"] for info in infos]),
             terms,
             truncs,
-            np.array([info["deciding"] for info in infos], dtype=bool),
+            deciding,
             obs["observation"],
-            obs["action_mask"].astype(bool),
+            self.masks(obs["action_mask"], deciding),
             final,
         )
         for t in closed:
@@ -213,6 +288,8 @@ class Run:
             self.last["return"] = float(self.returns[b])
             self.returns[b] = 0.0
             self.episodes += 1
+            if self.guides:
+                self.guides[b].reset()
         self.obs, self.infos = obs, infos
         self.step += self.hp.num_envs
 
@@ -232,12 +309,15 @@ class Run:
 
     def evaluate(self) -> float:
         """Mean total time (s) of the greedy policy on the held-out evaluation days."""
-        totals = []
+        totals, delivered = [], []
         for seed in self.hp.eval_seeds:
             env = ElevatorEnv(self.config)
-            policy = DQNPolicy(env, self.q, self.hp.observation)
-            totals.append(run_episode(env, policy, seed=seed)["mean_total_s"])
+            policy = DQNPolicy(env, self.q, self.hp.observation, self.hp.constrained)
+            m = run_episode(env, policy, seed=seed)
+            totals.append(m["mean_total_s"])
+            delivered.append(m["delivered"] / max(1, m["passengers"]))
         self.last_eval = float(np.mean(totals))
+        self.last_delivered = float(np.mean(delivered))
         return self.last_eval
 
     def model_payload(self) -> dict[str, Any]:
@@ -330,6 +410,7 @@ def train(
                     "mean_q": run.last["q"],
                     "last_return": run.last["return"],
                     "eval_mean_total_s": run.last_eval,
+                    "eval_delivered": run.last_delivered,
                     "transitions": sum(b.size for b in run.buffers),
                     "wall_s": round(run.wall_s, 1),
                 }

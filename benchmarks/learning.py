@@ -1,0 +1,55 @@
+"""Train the DQN learners and evaluate them on held-out days against the heuristics.
+
+For each target: train (timed), then `evaluate` on seeds 0..9, which training never
+draws (training days come from seeds >= 10000), next to naive, collective, eta and the
+base-line/n threshold. Prints one table per target, with the training time.
+
+    python benchmarks/learning.py [--targets paper,office_4car,crites_barto] [--out runs/learning]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import egcs
+from baselines.dqn.train import DQNConfig, train
+from baselines.evaluate import evaluate, format_table
+
+#: target name -> (config, algorithms, building steps)
+TARGETS = {
+    "paper": ("paper", ["shared"], 300_000),
+    "office_4car": ("office_4car", ["shared"], 300_000),
+    "crites_barto": ("crites_barto", ["shared", "independent"], 300_000),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--targets", default=",".join(TARGETS))
+    parser.add_argument("--out", default="runs/learning")
+    parser.add_argument("--seeds", default="0:10")
+    parser.add_argument("--steps", type=int, help="override every target's step budget")
+    args = parser.parse_args()
+    lo, hi = (int(x) for x in args.seeds.split(":"))
+    print(f"{platform.machine()}, {platform.python_version()}, torch on CPU")
+    for target in args.targets.split(","):
+        name, algos, steps = TARGETS[target]
+        cfg = egcs.load_config(name)
+        policies = ["naive", "collective", "eta"]
+        for algo in algos:
+            out = Path(args.out) / f"{target}-{algo}"
+            start = time.perf_counter()
+            train(cfg, DQNConfig(algo=algo, steps=args.steps or steps), out, progress=False)
+            minutes = (time.perf_counter() - start) / 60
+            print(f"{target}: trained {algo} DQN for {args.steps or steps} steps in {minutes:.1f} min")
+            policies.append(f"dqn:{out}")
+        results, _ = evaluate(cfg, policies, list(range(lo, hi)), progress=False)
+        print(format_table(results))
+        print()
+
+
+if __name__ == "__main__":
+    main()
