@@ -44,7 +44,9 @@ def main() -> None:
             start = time.perf_counter()
             train(cfg, DQNConfig(algo=algo, steps=args.steps or steps), out, progress=False)
             minutes = (time.perf_counter() - start) / 60
-            print(f"{target}: trained {algo} DQN for {args.steps or steps} steps in {minutes:.1f} min")
+            print(
+                f"{target}: trained {algo} DQN for {args.steps or steps} steps in {minutes:.1f} min"
+            )
             policies.append(f"dqn:{out}")
         results, _ = evaluate(cfg, policies, list(range(lo, hi)), progress=False)
         print(format_table(results))

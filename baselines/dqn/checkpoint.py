@@ -1,6 +1,7 @@
 """Checkpoints of a DQN run, written atomically (write, then rename).
 
-A run folder holds ``model.pt`` (the weights plus what they were trained for: config,
+A run folder holds ``model.pt`` (the best weights so far by the held-out evaluation, plus
+what they were trained for: config,
 hyperparameters, observation encoding and layout, versions; loadable with
 ``weights_only=True``), ``state.pt`` (everything ``--resume`` needs to continue exactly:
 networks, optimisers, replay buffers, the vectorised buildings mid-day, random states)

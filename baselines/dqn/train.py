@@ -99,8 +99,9 @@ class DQNConfig:
     the env's mask, when acting and in the targets."""
     eval_every: int = 50_000
     """Building steps between evaluations and checkpoints."""
-    eval_seeds: tuple[int, ...] = (900, 901)
-    """Held-out days for the periodic evaluation (never trained on)."""
+    eval_seeds: tuple[int, ...] = (900, 901, 902)
+    """Held-out days for the periodic evaluation and for keeping the best networks
+    (never trained on, and apart from the seeds 0..9 that final evaluations use)."""
     torch_threads: int = 1
     """CPU threads for torch (1 keeps runs reproducible and leaves a core to the env)."""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -208,6 +209,7 @@ class Run:
         self.last = {"loss": float("nan"), "q": float("nan"), "return": float("nan")}
         self.last_eval: float = float("nan")
         self.last_delivered: float = float("nan")
+        self.best_score = float("inf")
         self.log: list[dict[str, Any]] = []
         self.wall_s = 0.0
 
@@ -308,7 +310,8 @@ class Run:
     # --- evaluation, logs, checkpoints ----------------------------------------------
 
     def evaluate(self) -> float:
-        """Mean total time (s) of the greedy policy on the held-out evaluation days."""
+        """Mean total time (s) of the greedy policy on the held-out evaluation days; a
+        policy that leaves anyone undelivered scores infinity."""
         totals, delivered = [], []
         for seed in self.hp.eval_seeds:
             env = ElevatorEnv(self.config)
@@ -318,7 +321,7 @@ class Run:
             delivered.append(m["delivered"] / max(1, m["passengers"]))
         self.last_eval = float(np.mean(totals))
         self.last_delivered = float(np.mean(delivered))
-        return self.last_eval
+        return self.last_eval if self.last_delivered == 1.0 else float("inf")
 
     def model_payload(self) -> dict[str, Any]:
         hp = dataclasses.asdict(self.hp)
@@ -336,8 +339,12 @@ class Run:
             "networks": [q.state_dict() for q in self.q],
         }
 
-    def checkpoint(self, out: Path) -> None:
-        save_atomic(self.model_payload(), out / MODEL)
+    def checkpoint(self, out: Path, score: float) -> None:
+        """``model.pt`` keeps the best networks so far by held-out ``score`` (lower is
+        better); ``state.pt`` always the latest state, for ``--resume``."""
+        if score <= self.best_score or not (out / MODEL).exists():
+            self.best_score = score
+            save_atomic(self.model_payload(), out / MODEL)
         state = {
             "format": FORMAT,
             "run": self,
@@ -399,7 +406,7 @@ def train(
             run.learn()
         if run.step >= next_eval or run.step >= hp.steps:
             next_eval += hp.eval_every
-            run.evaluate()
+            score = run.evaluate()
             run.wall_s = time.perf_counter() - started
             run.log.append(
                 {
@@ -411,11 +418,12 @@ def train(
                     "last_return": run.last["return"],
                     "eval_mean_total_s": run.last_eval,
                     "eval_delivered": run.last_delivered,
+                    "best": score <= run.best_score,
                     "transitions": sum(b.size for b in run.buffers),
                     "wall_s": round(run.wall_s, 1),
                 }
             )
-            run.checkpoint(out)
+            run.checkpoint(out, score)
         if bar is not None:
             bar.update(hp.num_envs)
             if vector_steps % 50 == 0:
