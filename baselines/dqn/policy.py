@@ -69,7 +69,7 @@ class DQNPolicy:
             if len(self.networks) == 1:
                 q = self.networks[0](x)
             else:
-                q = torch.stack([self.networks[i](x[k]) for k, i in enumerate(deciding)])
+                q = torch.cat([self.networks[i](x[k : k + 1]) for k, i in enumerate(deciding)])
             best = masked_argmax(q, torch.as_tensor(masks))
         for k, i in enumerate(deciding):
             actions[agents[i]] = int(best[k])
