@@ -182,7 +182,7 @@ def test_constraints_remove_the_silly_choices():
     rows = [(27000.0, 1, 3, 80.0), (27000.0, 5, 8, 70.0)]
     obs, _ = env.reset(options={"passengers": rows})
     allowed = lambda: [Action(a).name for a in np.flatnonzero(sensible_actions(env.building, 0))]  # noqa: E731
-    assert allowed() == ["IDLE", "OPEN_UP", "UP"]  # empty at rest: free, open only for a call
+    assert allowed() == ["OPEN_UP", "UP"]  # empty at rest, calls waiting: no parking
     env.step({"car_0": Action.OPEN_UP})
     assert allowed() == ["UP"]  # riders aboard, bound up: carry on
     env.step({"car_0": Action.UP})

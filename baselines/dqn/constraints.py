@@ -3,8 +3,10 @@
 They removed the silly choices so that learning is spent on the real ones: a car never
 passes a floor where a rider wants off, never reverses or idles with riders still to
 deliver, and never stops where nobody gets on or off unless it is empty (to park or to
-turn round). What is left to learn is dispatching: where an empty car goes or waits,
-which calls it answers, and whether a loaded car picks up on its way.
+turn round). One more of ours: an empty car at rest parks only while no hall call is lit
+(a greedy learner otherwise finds parking-while-people-wait loops). What is left to learn
+is dispatching: where an empty car heads, which calls it answers, and whether a loaded
+car picks up on its way.
 
 These masks are the learner's, applied on top of the env's action mask when acting and
 in the targets' max; the environment itself stays unconstrained.
@@ -48,8 +50,9 @@ def sensible_actions(building: BuildingView, index: int) -> np.ndarray:
     elif car.persons:  # at rest with riders: carry on towards the nearest rider's floor
         nearest = min(car.calls, key=lambda f: abs(f - here))
         allowed[_MOVE[Direction.UP if nearest > here else Direction.DOWN]] = True
-    else:
-        allowed[[Action.IDLE, Action.UP, Action.DOWN]] = True
+    else:  # empty at rest: park only while no one waits anywhere
+        allowed[[Action.UP, Action.DOWN]] = True
+        allowed[Action.IDLE] = not building.hall_calls()
         allowed[Action.OPEN_UP] = calls[Direction.UP]
         allowed[Action.OPEN_DOWN] = calls[Direction.DOWN]
     allowed &= legal
