@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train a shared or independent DQN")
     config_args(p)
     p.add_argument("--algo", default="shared", help="shared | independent")
-    p.add_argument("--steps", type=int, default=300_000, help="building steps to train for")
+    p.add_argument("--steps", type=int, default=400_000, help="building steps to train for")
     p.add_argument("--out", required=True, help="run folder for checkpoints and the log")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     p.add_argument(

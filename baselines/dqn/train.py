@@ -47,7 +47,7 @@ class DQNConfig:
 
     algo: str = "shared"
     """``shared`` (one network for all cars) or ``independent`` (one per car)."""
-    steps: int = 300_000
+    steps: int = 400_000
     """Building steps to train for, summed over the vectorised copies."""
     num_envs: int = 8
     """Copies of the building stepped together (SuperSuit ``concat_vec_envs_v1``)."""
@@ -61,7 +61,7 @@ class DQNConfig:
     """How long a training window runs on after its last arrival, at most (s)."""
     gamma: float = 0.99
     """Discount per simulated second: a transition spanning dt seconds is discounted γ^dt."""
-    learning_rate: float = 5e-4
+    learning_rate: float = 1e-4
     """Adam step size."""
     buffer_size: int = 100_000
     """Replay capacity in transitions (per network)."""
@@ -97,7 +97,7 @@ class DQNConfig:
     constrained: bool = True
     """Apply Crites & Barto's hard constraints (``baselines.dqn.constraints``) on top of
     the env's mask, when acting and in the targets."""
-    eval_every: int = 50_000
+    eval_every: int = 25_000
     """Building steps between evaluations and checkpoints."""
     eval_seeds: tuple[int, ...] = (900, 901, 902)
     """Held-out days for the periodic evaluation and for keeping the best networks
