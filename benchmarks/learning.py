@@ -16,13 +16,14 @@ from pathlib import Path
 
 import egcs
 from baselines.dqn.train import DQNConfig, train
-from baselines.evaluate import evaluate, format_table
+from baselines.evaluate import evaluate, format_table, parse_seeds
 
-#: target name -> (config, algorithms, building steps)
+#: target name -> (config, algorithms, building steps, hyperparameter overrides)
 TARGETS = {
-    "paper": ("paper", ["shared"], 300_000),
-    "office_4car": ("office_4car", ["shared"], 300_000),
-    "crites_barto": ("crites_barto", ["shared", "independent"], 300_000),
+    "paper": ("paper", ["shared"], 400_000, {}),
+    "office_4car": ("office_4car", ["shared"], 400_000, {}),
+    # the config already scales its squared-wait reward by 1e-4
+    "crites_barto": ("crites_barto", ["shared", "independent"], 400_000, {"reward_scale": 1.0}),
 }
 
 
@@ -33,22 +34,21 @@ def main() -> None:
     parser.add_argument("--seeds", default="0:10")
     parser.add_argument("--steps", type=int, help="override every target's step budget")
     args = parser.parse_args()
-    lo, hi = (int(x) for x in args.seeds.split(":"))
-    print(f"{platform.machine()}, {platform.python_version()}, torch on CPU")
+    seeds = parse_seeds(args.seeds)
+    print(f"{platform.machine()}, Python {platform.python_version()}, torch on CPU")
     for target in args.targets.split(","):
-        name, algos, steps = TARGETS[target]
+        name, algos, steps, overrides = TARGETS[target]
+        steps = args.steps or steps
         cfg = egcs.load_config(name)
         policies = ["naive", "collective", "eta"]
         for algo in algos:
             out = Path(args.out) / f"{target}-{algo}"
             start = time.perf_counter()
-            train(cfg, DQNConfig(algo=algo, steps=args.steps or steps), out, progress=False)
+            train(cfg, DQNConfig(algo=algo, steps=steps).replace(overrides), out, progress=False)
             minutes = (time.perf_counter() - start) / 60
-            print(
-                f"{target}: trained {algo} DQN for {args.steps or steps} steps in {minutes:.1f} min"
-            )
+            print(f"{target}: trained {algo} DQN for {steps} steps in {minutes:.1f} min")
             policies.append(f"dqn:{out}")
-        results, _ = evaluate(cfg, policies, list(range(lo, hi)), progress=False)
+        results, _ = evaluate(cfg, policies, seeds, progress=False)
         print(format_table(results))
         print()
 
