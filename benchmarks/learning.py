@@ -18,12 +18,20 @@ import egcs
 from baselines.dqn.train import DQNConfig, train
 from baselines.evaluate import evaluate, format_table, parse_seeds
 
-#: target name -> (config, algorithms, building steps, hyperparameter overrides)
+#: target -> (config, config overrides, algorithms, building steps, hyperparameter overrides).
+#: With several cars the team is trained on hall waiting (``env.reward=waiting``): boarding
+#: then pays at once, where the system reward pays only at the far end of the ride, and
+#: the constraints make sure that whoever boards is delivered.
 TARGETS = {
-    "paper": ("paper", ["shared"], 400_000, {}),
-    "office_4car": ("office_4car", ["shared"], 400_000, {}),
-    # the config already scales its squared-wait reward by 1e-4
-    "crites_barto": ("crites_barto", ["shared", "independent"], 400_000, {"reward_scale": 1.0}),
+    "paper": ("paper", {}, ["shared"], 400_000, {}),
+    "office_4car": ("office_4car", {"env.reward": "waiting"}, ["shared"], 400_000, {}),
+    "crites_barto": (
+        "crites_barto",
+        {"env.reward": "waiting", "env.reward_scale": 1.0},
+        ["shared", "independent"],
+        400_000,
+        {},
+    ),
 }
 
 
@@ -37,14 +45,16 @@ def main() -> None:
     seeds = parse_seeds(args.seeds)
     print(f"{platform.machine()}, Python {platform.python_version()}, torch on CPU")
     for target in args.targets.split(","):
-        name, algos, steps, overrides = TARGETS[target]
+        name, settings, algos, steps, overrides = TARGETS[target]
         steps = args.steps or steps
         cfg = egcs.load_config(name)
+        train_cfg = cfg.replace(settings)
         policies = ["naive", "collective", "eta"]
         for algo in algos:
             out = Path(args.out) / f"{target}-{algo}"
             start = time.perf_counter()
-            train(cfg, DQNConfig(algo=algo, steps=steps).replace(overrides), out, progress=False)
+            hp = DQNConfig(algo=algo, steps=steps).replace(overrides)
+            train(train_cfg, hp, out, progress=False)
             minutes = (time.perf_counter() - start) / 60
             print(f"{target}: trained {algo} DQN for {steps} steps in {minutes:.1f} min")
             policies.append(f"dqn:{out}")
