@@ -22,7 +22,7 @@ import numpy as np
 from baselines.policy import check_policy_name, make_policy, run_episode
 from egcs.config import Config, ConfigError, fail
 from egcs.env import ElevatorEnv
-from egcs.metrics import METRIC_KEYS
+from egcs.metrics import METRIC_KEYS, json_safe
 from egcs.traffic import generate
 
 BASELINE = "naive_1car"
@@ -227,17 +227,6 @@ def format_table(results: dict[str, Any]) -> str:
         *(line(r) for r in rows),
     ]
     return "\n".join(lines)
-
-
-def json_safe(value: Any) -> Any:
-    """``NaN`` and infinities become ``null``; containers are converted recursively."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    return value
 
 
 def write_outputs(

@@ -112,26 +112,14 @@ def space_time(
             if moves:
                 ts, fs = zip(*moves, strict=True)
                 ax.plot(ts, fs, linewidth=1.2, label=f"car_{car}")
-        board = [(t, f) for t, _, f, what, _ in trace if what == "board" and t0 <= t <= t1]
-        alight = [(t, f) for t, _, f, what, _ in trace if what == "alight" and t0 <= t <= t1]
-        if board:
-            ax.scatter(
-                *zip(*board, strict=True),
-                marker="^",
-                s=14,
-                color="green",
-                label="boarding",
-                zorder=3,
-            )
-        if alight:
-            ax.scatter(
-                *zip(*alight, strict=True),
-                marker="v",
-                s=14,
-                color="red",
-                label="alighting",
-                zorder=3,
-            )
+        for kind, marker, colour, label in (
+            ("board", "^", "green", "boarding"),
+            ("alight", "v", "red", "alighting"),
+        ):
+            points = [(t, f) for t, _, f, what, _ in trace if what == kind and t0 <= t <= t1]
+            if points:
+                ts, fs = zip(*points, strict=True)
+                ax.scatter(ts, fs, marker=marker, s=14, color=colour, label=label, zorder=3)
         ax.set_xlim(t0, t1)
         ax.set_ylim(0.5, floors + 0.5)
         ticks = np.linspace(t0, t1, 7)

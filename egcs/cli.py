@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from egcs.config import ConfigError, bundled_configs, load_config, parse_assignment
+from egcs.metrics import json_safe
 
 PAPER_LOG = (
     ("Number of Events", "events", "{:d}"),
@@ -39,16 +40,6 @@ PAPER_LOG = (
 
 def _overrides(assignments: Sequence[str] | None, where: str = "--set") -> dict[str, Any]:
     return dict(parse_assignment(text, where) for text in assignments or ())
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 def format_metrics(metrics: dict[str, Any]) -> str:
@@ -87,7 +78,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                 f"--records: cannot write file: {exc.strerror} (got {args.records!r})"
             ) from None
     if args.json:
-        print(json.dumps(_json_safe(metrics)))
+        print(json.dumps(json_safe(metrics)))
     else:
         cfg = env.config
         print(
@@ -116,7 +107,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         written = write_outputs(results, runs, Path(args.out), window)
         print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
     if args.json:
-        print(json.dumps(_json_safe(results)))
+        print(json.dumps(json_safe(results)))
     else:
         print(format_table(results))
     return 0

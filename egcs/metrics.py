@@ -138,3 +138,14 @@ def write_records(sim: Simulator, path: str | Path) -> None:
 
 def _is_nan(value: Any) -> bool:
     return isinstance(value, float) and math.isnan(value)
+
+
+def json_safe(value: Any) -> Any:
+    """``NaN`` and infinities become ``None`` (JSON ``null``), recursively."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
