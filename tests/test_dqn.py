@@ -194,3 +194,14 @@ def test_constraints_remove_the_silly_choices():
     assert allowed() == ["IDLE", "UP"]  # empty and moving: may stop (to park or turn round)
     env.step({"car_0": Action.UP})
     assert allowed() == ["IDLE", "OPEN_UP", "UP"]  # floor 5 has an up call
+
+
+def test_tensorboard_logging_or_a_clear_error(tmp_path, capsys):
+    import importlib.util
+
+    code = train(tmp_path / "tb", "shared", 200, "--hp", "tensorboard=true")
+    if importlib.util.find_spec("tensorboard") is None:
+        assert code == 2
+        assert "needs the tensorboard package" in capsys.readouterr().err
+    else:
+        assert code == 0 and any((tmp_path / "tb" / "tensorboard").iterdir())

@@ -102,6 +102,8 @@ class DQNConfig:
     eval_seeds: tuple[int, ...] = (900, 901, 902)
     """Held-out days for the periodic evaluation and for keeping the best networks
     (never trained on, and apart from the seeds 0..9 that final evaluations use)."""
+    tensorboard: bool = False
+    """Also log to TensorBoard (``out/tensorboard``); needs the ``tensorboard`` package."""
     torch_threads: int = 1
     """CPU threads for torch (1 keeps runs reproducible and leaves a core to the env)."""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -391,6 +393,7 @@ def train(
     if resume:
         run.hp = dataclasses.replace(run.hp, steps=hp.steps)  # allow extending a run
     hp = run.hp
+    writer = tensorboard_writer(out) if hp.tensorboard else None
     bar = None
     if progress:
         from tqdm import tqdm
@@ -424,6 +427,11 @@ def train(
                 }
             )
             run.checkpoint(out, score)
+            if writer is not None:
+                for key, value in run.log[-1].items():
+                    if key != "step":
+                        writer.add_scalar(key, float(value), run.step)
+                writer.flush()
         if bar is not None:
             bar.update(hp.num_envs)
             if vector_steps % 50 == 0:
@@ -435,4 +443,17 @@ def train(
                 )
     if bar is not None:
         bar.close()
+    if writer is not None:
+        writer.close()
     return run
+
+
+def tensorboard_writer(out: Path):
+    """A TensorBoard writer in ``out/tensorboard``, or a one-line error if not installed."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise fail(
+            "--hp tensorboard", "needs the tensorboard package (pip install tensorboard)", True
+        ) from None
+    return SummaryWriter(str(out / "tensorboard"))
