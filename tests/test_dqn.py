@@ -171,6 +171,8 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path):
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
         assert "Traceback" not in result.stderr
     assert main(["train", *SMALL, "--out", str(tmp_path / "x"), "--hp", "gama=0.9"]) == 2
+    assert main(["train", *SMALL, "--out", str(tmp_path / "x"), "--algo", "central"]) == 2
+    assert main(["train", *SMALL, "--out", str(tmp_path / "x"), "--hp", "gamma=fast"]) == 2
 
 
 def test_constraints_remove_the_silly_choices():

@@ -16,7 +16,7 @@ import csv
 import dataclasses
 import difflib
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -106,8 +106,6 @@ class DQNConfig:
     """Also log to TensorBoard (``out/tensorboard``); needs the ``tensorboard`` package."""
     torch_threads: int = 1
     """CPU threads for torch (1 keeps runs reproducible and leaves a core to the env)."""
-    extra: dict[str, Any] = field(default_factory=dict)
-    """Free-form notes saved with the checkpoint."""
 
     def check(self) -> None:
         if self.algo not in ("shared", "independent"):
@@ -194,6 +192,7 @@ class Run:
         self.n_cars = config.n_cars
         self.obs, self.infos = self.vec.reset(seed=TRAIN_SEED_BASE + 1000 * hp.seed)
         space = self.vec.observation_space["observation"]
+        self.deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
         n_nets = 1 if hp.algo == "shared" else self.n_cars
         self.q = [
             QNetwork(space.low, space.high, len(Action), hp.hidden, hp.dueling)
@@ -201,6 +200,7 @@ class Run:
         ]
         self.buildings = [v.par_env for v in self.vec.vec_envs]  # the envs inside SuperSuit
         self.guides = [make_policy(hp.guide, env, hp.seed) for env in self.buildings if hp.guide]
+        self.mask = self.masks(self.obs["action_mask"], self.deciding)
         self.q_target = [copy.deepcopy(q) for q in self.q]
         self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], len(Action)) for _ in self.q]
@@ -232,9 +232,7 @@ class Run:
 
     def act(self, eps: float) -> np.ndarray:
         """Masked ε-greedy for the deciding cars, batched per network; IDLE for the busy."""
-        x = self.obs["observation"]
-        deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
-        masks = self.masks(self.obs["action_mask"], deciding)
+        x, deciding, masks = self.obs["observation"], self.deciding, self.mask
         actions = np.zeros(len(x), dtype=np.int64)
         guided: dict[int, dict[str, int]] = {}  # building copy -> its guide's actions
         for k, q in enumerate(self.q):
@@ -272,15 +270,16 @@ class Run:
             )
             for j in np.flatnonzero(terms | truncs)
         }
-        deciding = np.array([info["deciding"] for info in infos], dtype=bool)
+        self.deciding = np.array([info["deciding"] for info in infos], dtype=bool)
+        self.mask = self.masks(obs["action_mask"], self.deciding)
         closed = self.builder.step(
             rewards,
             np.array([info["dt"] for info in infos]),
             terms,
             truncs,
-            deciding,
+            self.deciding,
             obs["observation"],
-            self.masks(obs["action_mask"], deciding),
+            self.mask,
             final,
         )
         for t in closed:
