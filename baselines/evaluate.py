@@ -37,15 +37,8 @@ TABLE = (
     ("p95_wait_s", "p95 wait s"),
     ("pct_wait_over_60s", "% wait>60s"),
 )
-#: Metrics that scale with 1/n in the base-line/n row.
-SCALED = (
-    "mean_total_s",
-    "median_total_s",
-    "max_total_s",
-    "sum_total_s",
-    "mean_wait_s",
-    "p95_wait_s",
-)
+#: Metrics that scale with 1/n in the base-line/n row: the times.
+SCALED = tuple(key for key, _ in TABLE if key.endswith("_s"))
 
 
 def parse_seeds(text: str) -> list[int]:

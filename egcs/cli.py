@@ -160,18 +160,17 @@ def cmd_configs(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="egcs", description="Elevator group control: simulate, generate traffic, list configs."
+        prog="egcs",
+        description="Elevator group control: simulate, evaluate, train, generate traffic.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
+    def assignments(p: argparse.ArgumentParser, flag: str, what: str) -> None:
+        p.add_argument(flag, action="append", metavar="KEY=VALUE", help=f"{what} (repeatable)")
+
     def config_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--config", default="paper", help="bundled config name or YAML path")
-        p.add_argument(
-            "--set",
-            action="append",
-            metavar="KEY=VALUE",
-            help="override a config key, e.g. building.cars=4 (repeatable)",
-        )
+        assignments(p, "--set", "override a config key, e.g. building.cars=4")
         p.add_argument("--seed", type=int, default=0, help="seed of the day's passenger stream")
 
     p = sub.add_parser("simulate", help="run one day with a dispatcher and print its metrics")
@@ -199,12 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=400_000, help="building steps to train for")
     p.add_argument("--out", required=True, help="run folder for checkpoints and the log")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
-    p.add_argument(
-        "--hp",
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a hyperparameter of baselines.dqn.train.DQNConfig (repeatable)",
-    )
+    assignments(p, "--hp", "override a hyperparameter of baselines.dqn.train.DQNConfig")
     p.set_defaults(run=cmd_train)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")
