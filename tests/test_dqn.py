@@ -194,6 +194,8 @@ def test_constraints_remove_the_silly_choices():
     env.step({"car_0": Action.OPEN_UP})
     env.step({"car_0": Action.UP})
     assert allowed() == ["IDLE", "UP"]  # empty and moving: may stop (to park or turn round)
+    swept = sensible_actions(env.building, 0, sweep=True)
+    assert [Action(a).name for a in np.flatnonzero(swept)] == ["UP"]  # not with a call ahead
     env.step({"car_0": Action.UP})
     assert allowed() == ["IDLE", "OPEN_UP", "UP"]  # floor 5 has an up call
 

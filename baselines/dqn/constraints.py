@@ -22,8 +22,9 @@ _OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
 _MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
 
 
-def sensible_actions(building: BuildingView, index: int) -> np.ndarray:
-    """The legal actions of car ``index`` that respect the constraints (bool, 5)."""
+def sensible_actions(building: BuildingView, index: int, sweep: bool = False) -> np.ndarray:
+    """The legal actions of car ``index`` that respect the constraints (bool, 5). With
+    ``sweep``, an empty moving car may also turn round only when no call waits ahead."""
     legal = np.array(building.legal(index), dtype=bool)
     car = building.car(index)
     if not car.deciding:
@@ -44,7 +45,11 @@ def sensible_actions(building: BuildingView, index: int) -> np.ndarray:
             if car.persons:
                 allowed[_OPEN[sense]] = calls[sense]
             else:
-                allowed[Action.IDLE] = True
+                ahead = sweep and any(
+                    (f - here) * (1 if sense == Direction.UP else -1) > 0
+                    for f, _ in building.hall_calls()
+                )
+                allowed[Action.IDLE] = not ahead
                 allowed[Action.OPEN_UP] = calls[Direction.UP]
                 allowed[Action.OPEN_DOWN] = calls[Direction.DOWN]
     elif car.persons:  # at rest with riders: carry on towards the nearest rider's floor

@@ -32,12 +32,17 @@ class DQNPolicy:
     whose own encoding differs; masks come from the env's observations."""
 
     def __init__(
-        self, env: Any, networks: list[QNetwork], observation: str, constrained: bool
+        self,
+        env: Any,
+        networks: list[QNetwork],
+        observation: str,
+        constrained: bool,
+        sweep: bool = False,
     ) -> None:
         self.env = env.unwrapped
         self.networks = networks
         self.observe = OBSERVATIONS[observation](self.env.config)
-        self.constrained = constrained
+        self.constrained, self.sweep = constrained, sweep
 
     @classmethod
     def load(cls, path: str | Path, env: Any) -> DQNPolicy:
@@ -46,7 +51,8 @@ class DQNPolicy:
         torch.set_num_threads(1)
         observe = OBSERVATIONS[payload["observation"]](env.unwrapped.config)
         nets = build_networks(payload, observe.space)
-        return cls(env, nets, payload["observation"], payload["hyperparameters"]["constrained"])
+        hp = payload["hyperparameters"]
+        return cls(env, nets, payload["observation"], hp["constrained"], hp.get("sweep", False))
 
     def reset(self, seed: int | None = None) -> None:
         pass
@@ -61,7 +67,7 @@ class DQNPolicy:
         vectors = self.observe(sim)
         if self.constrained:
             building = self.env.building
-            masks = np.array([sensible_actions(building, i) for i in deciding])
+            masks = np.array([sensible_actions(building, i, self.sweep) for i in deciding])
         else:
             masks = np.array([obs[agents[i]]["action_mask"] for i in deciding], dtype=bool)
         x = torch.as_tensor(np.stack([vectors[i] for i in deciding]))

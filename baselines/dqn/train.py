@@ -97,6 +97,9 @@ class DQNConfig:
     constrained: bool = True
     """Apply Crites & Barto's hard constraints (``baselines.dqn.constraints``) on top of
     the env's mask, when acting and in the targets."""
+    sweep: bool = False
+    """With the constraints, an empty moving car may turn round only when no call waits
+    ahead (collective control's rule; stops ping-pong loops between two floors)."""
     eval_every: int = 25_000
     """Building steps between evaluations and checkpoints."""
     eval_seeds: tuple[int, ...] = (900, 901, 902)
@@ -227,7 +230,7 @@ class Run:
         if self.hp.constrained:
             for j in np.flatnonzero(deciding):
                 b, car = divmod(j, self.n_cars)
-                masks[j] = sensible_actions(self.buildings[b].building, car)
+                masks[j] = sensible_actions(self.buildings[b].building, car, self.hp.sweep)
         return masks
 
     def act(self, eps: float) -> np.ndarray:
@@ -316,7 +319,7 @@ class Run:
         totals, delivered = [], []
         for seed in self.hp.eval_seeds:
             env = ElevatorEnv(self.config)
-            policy = DQNPolicy(env, self.q, self.hp.observation, self.hp.constrained)
+            policy = DQNPolicy(env, self.q, self.hp.observation, self.hp.constrained, self.hp.sweep)
             m = run_episode(env, policy, seed=seed)
             totals.append(m["mean_total_s"])
             delivered.append(m["delivered"] / max(1, m["passengers"]))
