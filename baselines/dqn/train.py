@@ -97,7 +97,7 @@ class DQNConfig:
     constrained: bool = True
     """Apply Crites & Barto's hard constraints (``baselines.dqn.constraints``) on top of
     the env's mask, when acting and in the targets."""
-    sweep: bool = False
+    sweep: bool = True
     """With the constraints, an empty moving car may turn round only when no call waits
     ahead (collective control's rule; stops ping-pong loops between two floors)."""
     eval_every: int = 25_000
