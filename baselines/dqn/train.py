@@ -58,7 +58,7 @@ class DQNConfig:
     window_s: float = 3600.0
     """Train on windows of the day this long (0: whole days); see ``WindowedEnv``."""
     drain_s: float = 1800.0
-    """How long a training window runs on after its last arrival, at most (s)."""
+    """How long a training episode may run on after its window closes (s)."""
     gamma: float = 0.99
     """Discount per simulated second: a transition spanning dt seconds is discounted γ^dt."""
     learning_rate: float = 1e-4
@@ -74,9 +74,9 @@ class DQNConfig:
     tau: float = 0.005
     """Polyak rate of the target network, per gradient step."""
     epsilon_start: float = 1.0
-    """Initial chance of a random legal action at a decision."""
+    """Initial chance that a deciding car explores (see ``guide``)."""
     epsilon_end: float = 0.05
-    """Final chance of a random legal action."""
+    """Final chance that a deciding car explores."""
     epsilon_decay_steps: int = 120_000
     """Building steps over which ε falls linearly from start to end (a fixed count, so
     that extending a run with ``--resume`` does not change its past)."""
