@@ -104,10 +104,6 @@ class Car:
         self.busy_until_s = 0.0  # end of the current door cycle, braking or turn
         self.token = 0  # bumps invalidate this car's pending event
 
-    @property
-    def persons(self) -> int:
-        return len(self.riders)
-
 
 class Simulator:
     """A building of identical cars serving one passenger stream.

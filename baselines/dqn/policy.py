@@ -42,6 +42,8 @@ class DQNPolicy:
         self.env = env.unwrapped
         self.networks = networks
         self.observe = OBSERVATIONS[observation](self.env.config)
+        # the env's own observations serve when they are the encoding trained on
+        self.recompute = list(self.env.observe.layout) != list(self.observe.layout)
         self.constrained, self.sweep = constrained, sweep
 
     @classmethod
@@ -64,7 +66,10 @@ class DQNPolicy:
         actions = dict.fromkeys(agents, int(Action.IDLE))
         if not deciding:
             return actions
-        vectors = self.observe(sim)
+        if self.recompute:
+            vectors = self.observe(sim)
+        else:
+            vectors = [obs[agent]["observation"] for agent in agents]
         if self.constrained:
             building = self.env.building
             masks = np.array([sensible_actions(building, i, self.sweep) for i in deciding])
