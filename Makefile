@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test run bench learning lint clean
+.PHONY: install test wheel-check run bench learning lint clean
 
 install: $(STAMP)
 
@@ -16,6 +16,20 @@ $(STAMP): pyproject.toml constraints.txt
 test: install
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2
+	$(MAKE) --no-print-directory wheel-check
+
+# What users get: build the wheel, install it (not editable) into a fresh venv, and run
+# the command from a folder outside the checkout, so bundled configs must ship inside it.
+wheel-check: install
+	@set -e; tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; \
+	$(BIN)/python -m pip wheel --quiet --disable-pip-version-check --no-deps -w "$$tmp" . ; \
+	$(PYTHON) -m venv "$$tmp/venv"; \
+	"$$tmp/venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+		-c constraints.txt "$$tmp"/egcs-*.whl; \
+	cd "$$tmp" && "$$tmp/venv/bin/egcs" configs && \
+	"$$tmp/venv/bin/egcs" simulate --config paper --policy naive --seed 0 --json > day.json && \
+	"$$tmp/venv/bin/python" -c "import json; m = json.load(open('day.json')); \
+	assert m['delivered'] == m['passengers'] > 0, m; print('wheel-check: simulate delivered', m['delivered'])"
 
 # The main job: train a shared DQN briefly on the paper's building, then compare it on
 # ten held-out days with the heuristics and the base-line/n threshold.

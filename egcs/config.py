@@ -20,7 +20,8 @@ from typing import Any
 
 import yaml
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+#: The bundled configs ship inside the package; the top-level ``configs/`` links here.
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 KINEMATICS = ("constant", "trapezoid")
 PROFILES = ("three_peak", "down_peak", "up_peak", "uniform", "csv")
@@ -343,7 +344,7 @@ def parse_assignment(text: str, where: str = "--set") -> tuple[str, Any]:
 
 
 def bundled_configs() -> dict[str, Path]:
-    """The configs shipped in ``configs/``, by name."""
+    """The configs shipped in ``egcs/configs/`` (``configs/`` at the top level), by name."""
     return {p.stem: p for p in sorted(CONFIG_DIR.glob("*.yaml"))}
 
 
