@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policy import check_policy_name, make_policy, run_episode
+from baselines.policy import check_policy_name, config_for, make_policy, run_episode
 from egcs.config import Config, ConfigError, fail
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS, json_safe
@@ -92,7 +92,7 @@ def run_task(task: Task) -> dict[str, Any]:
         options = {"passengers": generate(cfg, np.random.default_rng(task.seed))}
         cfg, name = one_car(cfg), "naive"
     else:
-        name = task.policy
+        cfg, name = config_for(task.policy, cfg), task.policy
     env = ElevatorEnv(cfg, trace=task.keep_trace)
     metrics = run_episode(env, make_policy(name, env, seed=task.seed), task.seed, options)
     sim = env.sim

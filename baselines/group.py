@@ -12,14 +12,20 @@ Both dispatchers share the same car logic and differ in how hall calls are assig
   config's kinematics). Calls are assigned oldest first, each assignment adding a stop to
   its car's plan, and every assignment is revisited at every decision. A car stops only
   for its own riders and its own hall calls.
+
+A crowded call gets more than one car: while more people wait there than the chosen cars
+have room for, the next cheapest car is added too. They see the halls as
+``env.hall_sensing`` allows: with ``counts`` how many wait; with ``buttons`` only lit
+buttons and their ages, so a call counts as one person unless a car has just left it
+with people still waiting (it is registered anew as the car leaves), and then as many as
+that car left with.
 """
 
 from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from baselines.naive import NOMINAL_PASSENGER_KG, has_room
-from egcs.sim import Action, BuildingView, CarView, Direction, Phase
+from egcs.sim import NOMINAL_PASSENGER_KG, Action, BuildingView, CarView, Direction, Phase
 
 _OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
 _MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
@@ -84,6 +90,8 @@ class GroupDispatcher:
 
     def reset(self, seed: int | None = None) -> None:
         self.assigned: dict[Stop, set[int]] = {}
+        #: calls a car left with people still waiting -> how many that car left with
+        self.left_behind: dict[Stop, int] = {}
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
         building = self.env.building
@@ -91,18 +99,41 @@ class GroupDispatcher:
         if not any(building.deciding(i) for i in range(len(agents))):
             return dict.fromkeys(agents, int(Action.IDLE))
         cars = building.cars()
+        if building.hall_sensing == "buttons":
+            self.watch_departures(building, cars)
         self.assigned = self.assign(building, cars)
         return {
             agent: int(self.steer(building, car)) if car.deciding else int(Action.IDLE)
             for agent, car in zip(agents, cars, strict=True)
         }
 
+    def watch_departures(self, building: BuildingView, cars: list[CarView]) -> None:
+        """Under ``buttons``: note the calls a car has just left with people waiting (its
+        doors closed at that call this instant and the button was registered anew)."""
+        lit = {Stop(*c) for c in building.hall_calls()}
+        self.left_behind = {c: n for c, n in self.left_behind.items() if c in lit}
+        for car in cars:
+            call = Stop(car.floor, car.direction)
+            if (
+                car.deciding
+                and car.phase == Phase.STOPPED
+                and call in lit
+                and building.call_age_s(call.floor, call.direction) == 0.0
+            ):
+                self.left_behind[call] = car.persons
+
+    def demand(self, building: BuildingView, call: Stop) -> float:
+        """How many people the group believes wait at ``call``."""
+        if building.hall_sensing == "counts":
+            return building.waiting(call.floor, call.direction)
+        return self.left_behind.get(call, 1)
+
     def assign(self, building: BuildingView, cars: list[CarView]) -> dict[Stop, set[int]]:
         """Give each hall call, oldest first, to the cheapest car; while more people wait
         there than the chosen cars have room for, add the next cheapest car too."""
         calls = sorted(
             (Stop(*c) for c in building.hall_calls()),
-            key=lambda s: -building.oldest_wait_s(s.floor, s.direction),
+            key=lambda s: -building.call_age_s(s.floor, s.direction),
         )
         plans: list[set[Stop]] = [set() for _ in cars]
         out: dict[Stop, set[int]] = {}
@@ -110,7 +141,7 @@ class GroupDispatcher:
             ranked = sorted(
                 range(len(cars)), key=lambda i: (self.cost(building, cars[i], plans[i], call), i)
             )
-            demand = building.waiting(call.floor, call.direction)
+            demand = self.demand(building, call)
             chosen = out[call] = set()
             for i in ranked:
                 chosen.add(i)
@@ -128,14 +159,13 @@ class GroupDispatcher:
         return {stop for stop, cars in self.assigned.items() if index in cars}
 
     def _serves(self, building: BuildingView, car: CarView, mine: set[Stop], d: Direction) -> bool:
-        """Whether ``car`` should open at its floor to serve hall calls going ``d``."""
+        """Whether ``car`` should open at its floor to serve hall calls going ``d``: its
+        own call, or (collective) any call, and only while it has room."""
+        if car.persons and not building.has_room(car.index):
+            return False  # a full car does not stop for a call it cannot take
         if Stop(car.floor, d) in mine:
             return True
-        return (
-            self.serves_any_call_ahead
-            and building.hall_call(car.floor, d)
-            and has_room(building, car)
-        )
+        return self.serves_any_call_ahead and building.hall_call(car.floor, d)
 
     def steer(self, building: BuildingView, car: CarView) -> Action:
         """The car logic: serve what is ahead, reverse when nothing is, park when idle."""
@@ -168,20 +198,20 @@ class GroupDispatcher:
             return Action.IDLE
 
         sense = car.direction
-        if sense == Direction.NONE and floors:
+        if not car.persons:  # an empty car at rest takes the calls at its own floor first
+            order = (sense, _OPPOSITE[sense]) if sense else (Direction.UP, Direction.DOWN)
+            for d in order:
+                if Stop(here, d) in mine:
+                    return open_for(d)
+        if sense == Direction.NONE:
+            if not floors:
+                return Action.IDLE
             nearest = min(floors, key=lambda f: (abs(f - here), f))
             sense = Direction.UP if nearest > here else Direction.DOWN
-        if sense != Direction.NONE:
-            if ahead(sense):
-                return _MOVE[sense]
-            back = _OPPOSITE[sense]
-            if Stop(here, back) in mine:
-                return open_for(back)
-            if ahead(back):
-                return _MOVE[back]
-        for d in (Direction.UP, Direction.DOWN):
-            if Stop(here, d) in mine:
-                return open_for(d)
+        if ahead(sense):
+            return _MOVE[sense]
+        if ahead(_OPPOSITE[sense]):
+            return _MOVE[_OPPOSITE[sense]]
         return Action.IDLE
 
     def stops(self, car: CarView, extra: set[Stop]) -> list[Stop]:

@@ -7,8 +7,8 @@ off or a hall call in the same direction waits while there is room, until the ca
 empty; then phase 1 again. With several cars, each empty car claims the floor it heads
 for, so two empty cars never chase the same call.
 
-"Room" means one more nominal passenger (``NOMINAL_PASSENGER_KG``) still fits: a
-dispatcher cannot weigh the people in the hall.
+"Room" means one more nominal passenger (:data:`egcs.sim.NOMINAL_PASSENGER_KG`) still
+fits: a dispatcher cannot weigh the people in the hall.
 """
 
 from __future__ import annotations
@@ -19,19 +19,8 @@ import numpy as np
 
 from egcs.sim import Action, BuildingView, CarView, Direction, Phase
 
-#: ISO 8100-1's design mass of one passenger (kg).
-NOMINAL_PASSENGER_KG = 75.0
-
 _OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
 _MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
-
-
-def has_room(building: BuildingView, car: CarView) -> bool:
-    """Whether one more nominal passenger fits in ``car``."""
-    return (
-        car.persons < building.capacity_persons
-        and car.load_kg + NOMINAL_PASSENGER_KG <= building.capacity_kg
-    )
 
 
 class NaivePolicy:
@@ -101,7 +90,7 @@ class NaivePolicy:
         floor = car.floor
         if car.phase == Phase.MOVING:
             wants_off = floor in car.calls
-            pick_up = building.hall_call(floor, sense) and has_room(building, car)
+            pick_up = building.hall_call(floor, sense) and building.has_room(car.index)
             if wants_off or pick_up:
                 if floor == building.floors:
                     return Action.OPEN_DOWN

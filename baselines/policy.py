@@ -6,7 +6,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from egcs.config import ConfigError
+from egcs.config import Config, ConfigError
 from egcs.sim import Action
 
 Observations = dict[str, dict[str, np.ndarray]]
@@ -64,7 +64,8 @@ FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective,
 
 def check_policy_name(name: str, config: Any = None) -> None:
     """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``. For
-    ``dqn:PATH`` the checkpoint must exist and, given a ``config``, load and fit it."""
+    ``dqn:PATH`` the checkpoint must exist and, given a ``config``, load and fit it (as
+    :func:`config_for` adapts it)."""
     if name.startswith("dqn:"):
         from pathlib import Path
 
@@ -74,17 +75,31 @@ def check_policy_name(name: str, config: Any = None) -> None:
         if config is not None:
             from baselines.dqn.checkpoint import check_fits, load_model
 
-            check_fits(load_model(path), config, name)
+            check_fits(load_model(path), config_for(name, config), name)
         return
     if name not in FACTORIES:
         choices = ", ".join([*FACTORIES, "dqn:PATH"])
         raise ConfigError(f"policy: unknown policy, expected one of {choices} (got {name!r})")
 
 
+def config_for(name: str, config: Config) -> Config:
+    """The config policy ``name`` plays on. A learned policy needs the env's observation
+    encoding and action mask it was trained with; the building, traffic, reward and hall
+    sensing stay ``config``'s. Heuristics play on ``config`` itself."""
+    if not name.startswith("dqn:"):
+        return config
+    from baselines.dqn.checkpoint import load_model
+
+    trained = load_model(name[4:])["config"]["env"]
+    keys = ("observation", "action_mask")
+    return config.replace({f"env.{key}": trained[key] for key in keys})
+
+
 def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
     """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher),
     ``collective`` or ``eta`` (classic group control, see :mod:`baselines.group`), or
-    ``dqn:PATH`` (a trained checkpoint file or run folder)."""
+    ``dqn:PATH`` (a trained checkpoint file or run folder; ``env`` built on
+    :func:`config_for` its config)."""
     check_policy_name(name)
     if name.startswith("dqn:"):
         from baselines.dqn.policy import DQNPolicy  # lazy: torch only when needed

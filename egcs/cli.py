@@ -56,8 +56,11 @@ def format_metrics(metrics: dict[str, Any]) -> str:
 def cmd_simulate(args: argparse.Namespace) -> int:
     import egcs
     from baselines import make_policy, run_episode
+    from baselines.policy import check_policy_name, config_for
 
-    env = egcs.parallel_env(load_config(args.config, _overrides(args.set)), render_mode=args.render)
+    check_policy_name(args.policy)
+    cfg = config_for(args.policy, load_config(args.config, _overrides(args.set)))
+    env = egcs.parallel_env(cfg, render_mode=args.render)
     policy = make_policy(args.policy, env, seed=args.seed)
     options = {"passengers": args.passengers} if args.passengers else None
     frames = sys.stderr if args.json else sys.stdout

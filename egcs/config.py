@@ -28,6 +28,8 @@ PROFILES = ("three_peak", "down_peak", "up_peak", "uniform", "csv")
 OBSERVATIONS = ("paper", "group")
 REWARDS = ("system", "waiting", "squared_waiting")
 ILLEGAL_ACTIONS = ("noop", "raise")
+HALL_SENSING = ("counts", "buttons")
+ACTION_MASKS = ("legal", "constrained")
 #: Crites & Barto's (1996) down-peak profile: arrivals per floor per 5 minutes.
 CRITES_BARTO_RATES = (1, 2, 4, 4, 18, 12, 8, 7, 18, 5, 3, 2)
 
@@ -123,7 +125,8 @@ def _rates(where: str, v: Any) -> tuple[float, ...]:
 
 
 _positive = _number(0.0, strict=True)
-_non_negative = _number(0.0, strict=False)
+#: Checks a number >= 0 (seconds, kg): ``non_negative(where, value)`` returns a float or raises.
+non_negative = _number(0.0, strict=False)
 
 
 def _fraction(where: str, v: Any) -> float:
@@ -160,9 +163,9 @@ class CarConfig:
     floor_time_s: float = _spec(5.0, _positive)
     speed_mps: float | None = _spec(None, _optional(_positive))
     accel_mps2: float | None = _spec(None, _optional(_positive))
-    door_time_s: float = _spec(15.0, _non_negative)
-    transfer_time_s: float = _spec(0.0, _non_negative)
-    turn_time_s: float = _spec(0.0, _non_negative)
+    door_time_s: float = _spec(15.0, _positive)
+    transfer_time_s: float = _spec(0.0, non_negative)
+    turn_time_s: float = _spec(0.0, non_negative)
     start_floors: tuple[int, ...] = _spec((1,), _start_floors)
 
 
@@ -180,12 +183,12 @@ class TrafficConfig:
     """
 
     profile: str = _spec("three_peak", _choice(PROFILES))
-    start_s: float = _spec(27000.0, _non_negative)
+    start_s: float = _spec(27000.0, non_negative)
     workers_per_car: int = _spec(200, _integer(1))
     patience_s: float | None = _spec(None, _optional(_positive))
     extra_trip_fraction: float = _spec(0.3, _fraction)
     rates_per_5min: tuple[float, ...] = _spec(CRITES_BARTO_RATES, _rates)
-    lobby_up_per_min: float = _spec(0.0, _non_negative)
+    lobby_up_per_min: float = _spec(0.0, non_negative)
     interfloor_fraction: float = _spec(0.0, _fraction)
     rate_per_5min: float = _spec(12.0, _positive)
     population_per_floor: int = _spec(100, _integer(1))
@@ -196,7 +199,8 @@ class TrafficConfig:
 
 @dataclass(frozen=True)
 class EnvConfig:
-    """The RL view: observation and reward functions, idle wake-up, episode end."""
+    """The RL view: observation and reward functions, idle wake-up, episode end, what
+    the group knows about the halls (``hall_sensing``) and the action mask."""
 
     observation: str | None = _spec(None, _optional(_choice(OBSERVATIONS)))
     reward: str = _spec("system", _choice(REWARDS))
@@ -204,6 +208,8 @@ class EnvConfig:
     idle_max_s: float = _spec(10.0, _positive)
     end_s: float = _spec(86400.0, _positive)
     illegal_action: str = _spec("noop", _choice(ILLEGAL_ACTIONS))
+    hall_sensing: str = _spec("counts", _choice(HALL_SENSING))
+    action_mask: str = _spec("legal", _choice(ACTION_MASKS))
 
 
 SECTIONS: dict[str, type] = {
@@ -311,6 +317,15 @@ def _check_consistency(cfg: Config) -> None:
         raise fail("env.end_s", f"must be greater than traffic.start_s = {t.start_s:g}", e.end_s)
     if t.profile == "csv" and t.path is None:
         raise fail("traffic.path", "is required by the csv profile", None)
+    if t.profile != "csv":
+        from egcs.traffic import HEAVIEST_PASSENGER_KG  # lazy: traffic imports this module
+
+        if c.capacity_kg < HEAVIEST_PASSENGER_KG:
+            what = (
+                f"must be at least {HEAVIEST_PASSENGER_KG:g}, the heaviest passenger "
+                f"the {t.profile} profile can generate"
+            )
+            raise fail("car.capacity_kg", what, c.capacity_kg)
 
 
 # --- overrides, files and bundled configs ---------------------------------------------

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import functools
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -12,7 +12,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
-from egcs.config import Config, load_config
+from egcs.config import Config, fail, load_config, non_negative
+from egcs.masks import MASKS
 from egcs.metrics import summary
 from egcs.observations import OBSERVATIONS, GlobalState
 from egcs.rewards import REWARDS, CostFunction
@@ -32,15 +33,20 @@ class ElevatorEnv(ParallelEnv):
     Hall calls are shared by every car. Floors are labelled 1..F; times are seconds.
 
     ## Actions
-    ``Discrete(5)`` per car: 0 IDLE, 1 OPEN_UP, 2 OPEN_DOWN, 3 UP, 4 DOWN (DESIGN.md §2).
-    A car that is not at a decision point is busy: only IDLE is legal and its action is
-    ignored. A masked action is a no-op flagged ``infos[agent]["illegal_action"]``, or
-    raises ``ValueError`` with ``env.illegal_action: raise``. An action outside the space,
-    or an unknown agent, raises ``ValueError``. A car missing from the dict idles.
+    ``Discrete(5)`` per car: 0 IDLE, 1 OPEN_UP, 2 OPEN_DOWN, 3 UP, 4 DOWN (DESIGN.md §2),
+    as a Python or NumPy integer. A car that is not at a decision point is busy: its
+    action is ignored (and flagged ``infos[agent]["illegal_action"]`` unless IDLE). A
+    deciding car's masked action is a no-op (IDLE) flagged the same way, or raises
+    ``ValueError`` with ``env.illegal_action: raise``. An action outside the space (a
+    float, a bool, 7) or an unknown agent raises ``ValueError``. A car missing from the
+    dict idles.
 
     ## Observations
     ``Dict(observation=Box(float32), action_mask=Box(0, 1, (5,), int8))``; the encoding is
-    ``paper`` or ``group`` (see :mod:`egcs.observations`). ``state()`` is the whole building.
+    ``paper`` or ``group`` (see :mod:`egcs.observations`), the hall features as
+    ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the mask ``legal`` or
+    ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`). ``state()`` is the
+    whole building.
 
     ## Rewards
     One team reward, the same for every car: minus the cost the step added, times
@@ -51,7 +57,8 @@ class ElevatorEnv(ParallelEnv):
     ## Episode End
     Terminated when every passenger of the day has arrived and been delivered or has
     abandoned; truncated when the clock reaches ``env.end_s`` or after ``max_cycles``
-    steps. Every car stays alive until that common end.
+    steps. A window of the day (``reset(options={"start_s": a, "end_s": b})``) is never
+    terminated: it is truncated at ``b``. Every car stays alive until that common end.
 
     ## Infos
     ``dt`` (seconds the step covered), ``time_s`` (the clock), ``decision`` (this car's
@@ -102,7 +109,9 @@ class ElevatorEnv(ParallelEnv):
         self.observe = observe_class(self.config)
         cost = reward or self.config.env.reward
         self.cost: CostFunction = REWARDS[cost] if isinstance(cost, str) else cost
+        self.mask = MASKS[self.config.env.action_mask]
         self._state = GlobalState(self.config)
+        # one space object per env, returned by every call (the PettingZoo idiom)
         self._obs_space = spaces.Dict(
             {
                 "observation": self.observe.space,
@@ -113,16 +122,17 @@ class ElevatorEnv(ParallelEnv):
         self._rng = np.random.default_rng()
         self.sim: Simulator | None = None
         self.building: BuildingView | None = None
+        self.end_s = self.config.env.end_s  # the current episode's truncation instant
+        self.windowed = False  # the current episode is a window of the day
         self.episode_return = 0.0
         self.steps = 0
+        self._masks = np.zeros((self.config.n_cars, N_ACTIONS), dtype=np.int8)
 
     # --- spaces -------------------------------------------------------------------
 
-    @functools.cache  # noqa: B019 - one env, a handful of agents: the PettingZoo idiom
     def observation_space(self, agent: str) -> spaces.Dict:
         return self._obs_space
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Discrete:
         return self._action_space
 
@@ -138,27 +148,55 @@ class ElevatorEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
-        """Start a day: ``seed`` draws the stream; ``options={"passengers": table_or_path}``
-        replays a given one instead (a :class:`~egcs.traffic.Passengers`, a CSV path or
-        ``(time_s, start, destination, weight_kg)`` rows)."""
+        """Start a day. ``seed`` draws the stream. ``options`` (other keys are ignored):
+
+        - ``passengers``: replay this stream instead (a :class:`~egcs.traffic.Passengers`,
+          a CSV path or ``(time_s, start, destination, weight_kg)`` rows);
+        - ``start_s``, ``end_s``: run the window ``[start_s, end_s)`` of the day (either
+          alone is allowed): the same day, cut to the window, the clock starting at
+          ``start_s``; the episode ends by truncation at ``end_s``.
+        """
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         options = options or {}  # other keys are ignored, as PettingZoo's API test expects
+        start_s, end_s = self._window(options)
         if options.get("passengers") is not None:
             stream = as_passengers(options["passengers"], self.config)
         else:
             stream = generate(self.config, self._rng)
-        self.sim = Simulator(self.config, stream, trace=self.trace)
+        self.windowed = options.get("start_s") is not None or options.get("end_s") is not None
+        if self.windowed:
+            stream = stream.window(start_s, end_s)
+        self.end_s = end_s
+        self.sim = Simulator(
+            self.config,
+            stream,
+            start_s=start_s,
+            stop_when_done=not self.windowed,
+            trace=self.trace,
+        )
         self.building = BuildingView(self.sim)
         self.agents = list(self.possible_agents)
         self.episode_return = 0.0
         self.steps = 0
-        self.sim.advance(self.config.env.end_s)  # arrivals at the first instant
+        self.sim.advance(self.end_s)  # arrivals at the first instant
         infos = {
             agent: {"time_s": self.sim.time, "deciding": self.sim.cars[i].deciding}
             for i, agent in enumerate(self.possible_agents)
         }
         return self._observations(), infos
+
+    def _window(self, options: Mapping[str, Any]) -> tuple[float, float]:
+        """The episode's ``[start_s, end_s)`` from the reset options and the config."""
+        start, end = options.get("start_s"), options.get("end_s")
+        if start is None:
+            start = self.config.traffic.start_s
+        else:
+            start = non_negative("options.start_s", start)
+        end = self.config.env.end_s if end is None else non_negative("options.end_s", end)
+        if not math.isfinite(end) or end <= start:
+            raise fail("options.end_s", f"must be a finite time after start_s = {start:g}", end)
+        return start, end
 
     def step(self, actions: Mapping[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         sim = self._require_sim()
@@ -169,8 +207,10 @@ class ElevatorEnv(ParallelEnv):
         decided, illegal = [False] * n, [False] * n
         raise_illegal = self.config.env.illegal_action == "raise"
         for i, action in enumerate(chosen):
-            legal = sim.legal(i)
-            if not legal[action]:
+            if not sim.cars[i].deciding:
+                illegal[i] = action != Action.IDLE  # a busy car's action is ignored
+                continue
+            if not self._masks[i, action]:
                 if raise_illegal:
                     agent = self.possible_agents[i]
                     raise ValueError(
@@ -178,19 +218,18 @@ class ElevatorEnv(ParallelEnv):
                         f"(got {action})"
                     )
                 illegal[i] = True
-                action = Action.IDLE
-            if sim.cars[i].deciding:
-                sim.act(i, action)
-                decided[i] = True
+                action = Action.IDLE  # the no-op; always physically possible
+            sim.act(i, action)
+            decided[i] = True
         before = self.cost(sim)
-        dt = sim.advance(self.config.env.end_s)
+        dt = sim.advance(self.end_s)
         reward = -self.config.env.reward_scale * (self.cost(sim) - before)
         self.episode_return += reward
         self.steps += 1
 
-        terminated = sim.done
+        terminated = sim.done and not self.windowed
         truncated = not terminated and (
-            sim.time >= self.config.env.end_s
+            sim.time >= self.end_s
             or (self.max_cycles is not None and self.steps >= self.max_cycles)
         )
         agents = self.agents
@@ -204,29 +243,31 @@ class ElevatorEnv(ParallelEnv):
         return obs, rewards, terminations, truncations, infos
 
     def _validate(self, actions: Mapping[str, Any]) -> list[int]:
+        """Each car's action as an int; a car left out idles. Anything but an integer in
+        0..4 (a Python int, a NumPy integer or a 0-d integer array) raises, as
+        ``Discrete(5).contains`` would refuse it (and a bool, which it would not)."""
         chosen = [int(Action.IDLE)] * len(self.possible_agents)
         for agent, action in actions.items():
             i = self._index.get(agent)
             if i is None:
                 raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
-            try:
-                value = int(action)
-                ok = value == action and 0 <= value < N_ACTIONS
-            except (TypeError, ValueError):
-                ok = False
-            if not ok:
+            integer = isinstance(action, (int, np.integer)) and not isinstance(action, bool)
+            if isinstance(action, np.ndarray) and action.shape == ():
+                integer = np.issubdtype(action.dtype, np.integer)
+            if not integer or not 0 <= action < N_ACTIONS:
                 raise ValueError(
                     f"actions[{agent!r}]: must be an integer in 0..{N_ACTIONS - 1} (got {action!r})"
                 )
-            chosen[i] = value
+            chosen[i] = int(action)
         return chosen
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         sim = self.sim
         vectors = self.observe(sim)
-        masks = np.array([sim.legal(i) for i in range(len(vectors))], dtype=np.int8)
+        mask = self.mask
+        self._masks = masks = np.array([mask(sim, i) for i in range(len(vectors))], dtype=np.int8)
         return {
-            agent: {"observation": vectors[i], "action_mask": masks[i]}
+            agent: {"observation": vectors[i], "action_mask": masks[i].copy()}
             for i, agent in enumerate(self.possible_agents)
         }
 

@@ -2,7 +2,10 @@
 
 Totals and waits are over delivered passengers; ``passengers == delivered + abandoned +
 undelivered`` always, where ``undelivered`` counts everyone still waiting or riding, and
-anyone who had not yet arrived, when the episode stopped.
+anyone who had not yet arrived, when the episode stopped. ``system_person_s`` counts
+everyone: the person-seconds all passengers (delivered, abandoned or still inside) spent
+waiting or riding from the start of the episode to its end; the ``system`` reward always
+sums to minus it, times ``env.reward_scale``.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ METRIC_KEYS = (
     "pct_wait_over_60s",
     "mean_ride_s",
     "episode_return",
+    "system_person_s",
     "sim_end_s",
 )
 RECORD_HEADER = (
@@ -92,6 +96,7 @@ def summary(sim: Simulator, episode_return: float) -> dict[str, Any]:
         "pct_wait_over_60s": _stat(wait, lambda w: 100.0 * np.mean(w > 60.0)),
         "mean_ride_s": _stat(ride, np.mean),
         "episode_return": float(episode_return),
+        "system_person_s": float(sim.system_person_s),
         "sim_end_s": float(sim.time),
     }
 

@@ -9,7 +9,8 @@ called with the simulator to return one vector per car.
     buttons (F). ``floor`` is the car's fractional position 1..F; buttons are 0/1 for
     floors 1..F.
 
-``group`` (normalised to [0, 1] except the clock's [-1, 1]; 10 + 5F + 3(n-1) floats):
+``group`` (normalised to [0, 1] except the clock's [-1, 1]; 10 + 5F + 3(n-1) floats, and
+2F more under ``env.hall_sensing: counts``):
     ======================  =====  ========================================================
     ``position``            1      (position - 1) / (F - 1)
     ``indicator_up/down``   2      the car's direction indicator
@@ -20,8 +21,13 @@ called with the simulator to return one vector per car.
     ``car_call_k``          F      a rider is bound for floor k
     ``hall_up_k``           F      the up button at floor k is lit
     ``hall_down_k``         F      the down button at floor k is lit
-    ``hall_up_age_k``       F      how long floor k's oldest up waiter has waited / 300 s (≤ 1)
+    ``hall_up_age_k``       F      how long floor k's up call has waited / 300 s (≤ 1): the
+                                   oldest waiter's wait (``counts``) or the time since the
+                                   button was registered (``buttons``)
     ``hall_down_age_k``     F      the same for down
+    ``hall_up_count_k``     F      ``counts`` only: how many wait, in car loads (≤ 1; a car
+                                   load is the persons a car holds, 75 kg each by weight)
+    ``hall_down_count_k``   F      the same for down
     ``other_j_*``           3(n-1) for the other cars, in index order after this one:
                                    position, indicator up, indicator down
     ``clock_sin/cos``       2      time of day on the 24-hour circle
@@ -36,7 +42,7 @@ import numpy as np
 from gymnasium import spaces
 
 from egcs.config import Config
-from egcs.sim import Direction, Phase, Simulator
+from egcs.sim import NOMINAL_PASSENGER_KG, Direction, Phase, Simulator
 
 #: Hall-call ages are divided by this and capped at 1 (seconds).
 AGE_SCALE_S = 300.0
@@ -50,13 +56,40 @@ def hall_buttons(sim: Simulator) -> list[float]:
 
 
 def hall_ages(sim: Simulator) -> list[float]:
-    """Age of the oldest waiter per floor, up then down, / AGE_SCALE_S and capped at 1."""
-    t, arrival = sim.time, sim.arrival_s
+    """How long each hall call has waited, up then down, / AGE_SCALE_S and capped at 1:
+    the oldest waiter's wait under ``hall_sensing: counts``, else the time since the
+    button was registered (see :func:`egcs.sim.call_age_s`)."""
+    t, queues = sim.time, sim.queues
+    counts = sim.config.env.hall_sensing == "counts"
+    ages = []
+    for d in (Direction.UP, Direction.DOWN):
+        since = sim.call_s[d]
+        for f in range(1, sim.floors + 1):
+            q = queues[d][f]
+            if q:
+                start = sim.arrival_s[q[0]] if counts else since[f]
+                ages.append(min((t - start) / AGE_SCALE_S, 1.0))
+            else:
+                ages.append(0.0)
+    return ages
+
+
+def hall_counts(sim: Simulator, car_load: float) -> list[float]:
+    """How many wait at each call, up then down, in car loads of ``car_load`` persons
+    (capped at 1)."""
     return [
-        min((t - arrival[q[0]]) / AGE_SCALE_S, 1.0) if q else 0.0
+        min(len(q) / car_load, 1.0)
         for d in (Direction.UP, Direction.DOWN)
         for q in sim.queues[d][1:]
     ]
+
+
+def car_load_persons(config: Config) -> float:
+    """The persons one car holds: its person capacity, or its weight capacity in nominal
+    passengers."""
+    by_weight = config.car.capacity_kg / NOMINAL_PASSENGER_KG
+    persons = config.car.capacity_persons
+    return max(1.0, by_weight if persons is None else min(persons, by_weight))
 
 
 def car_buttons(sim: Simulator, index: int) -> list[float]:
@@ -107,6 +140,10 @@ class GroupObservation:
     def __init__(self, config: Config) -> None:
         floors, n = config.building.floors, config.building.cars
         per_floor = ("car_call", "hall_up", "hall_down", "hall_up_age", "hall_down_age")
+        self.counts = config.env.hall_sensing == "counts"
+        if self.counts:
+            per_floor += ("hall_up_count", "hall_down_count")
+        self.car_load = car_load_persons(config)
         self.layout = (
             list(self.OWN)
             + [f"{name}_{k}" for name in per_floor for k in range(1, floors + 1)]
@@ -119,7 +156,7 @@ class GroupObservation:
         self.capacity_kg = config.car.capacity_kg
         self.span = floors - 1
         self.own = len(self.OWN) + floors  # own features and car buttons
-        self.hall = self.own + 4 * floors
+        self.hall = self.own + (len(per_floor) - 1) * floors
         # others[i] lists the other cars in index order after car i
         self.others = (np.arange(n)[:, None] + np.arange(1, n)[None, :]) % n
 
@@ -142,10 +179,15 @@ class GroupObservation:
             )
         return rows
 
+    def halls(self, sim: Simulator) -> list[float]:
+        """The hall features shared by every car: buttons, ages, and counts if sensed."""
+        features = hall_buttons(sim) + hall_ages(sim)
+        return features + hall_counts(sim, self.car_load) if self.counts else features
+
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
         out[:, : self.own] = self.cars(sim)
-        out[:, self.own : self.hall] = hall_buttons(sim) + hall_ages(sim)
+        out[:, self.own : self.hall] = self.halls(sim)
         if self.others.shape[1]:
             out[:, self.hall : -2] = out[self.others, :3].reshape(len(out), -1)
         out[:, -2:] = clock(sim)
@@ -154,12 +196,13 @@ class GroupObservation:
 
 class GlobalState:
     """The whole building for centralised learners: every car's own ``group`` features
-    and car buttons, then the hall buttons, their ages and the clock."""
+    and car buttons, then the hall features (as ``env.hall_sensing`` reveals them) and the
+    clock."""
 
     def __init__(self, config: Config) -> None:
         self.group = GroupObservation(config)
         self.cars_size = config.building.cars * self.group.own
-        size = self.cars_size + 4 * config.building.floors + 2
+        size = self.cars_size + self.group.hall - self.group.own + 2
         low = np.zeros(size, dtype=np.float32)
         low[-2:] = -1.0
         self.space = spaces.Box(low, np.ones(size, dtype=np.float32))
@@ -167,7 +210,7 @@ class GlobalState:
     def __call__(self, sim: Simulator) -> np.ndarray:
         state = np.empty(self.space.shape, dtype=np.float32)
         state[: self.cars_size] = np.ravel(self.group.cars(sim))
-        state[self.cars_size : -2] = hall_buttons(sim) + hall_ages(sim)
+        state[self.cars_size : -2] = self.group.halls(sim)
         state[-2:] = clock(sim)
         return state
 

@@ -8,11 +8,17 @@ person-seconds spent waiting and riding are integrated exactly, event to event.
 Protocol: after :meth:`Simulator.advance` returns, :attr:`Simulator.deciding` lists the
 cars at a decision point; give each an action with :meth:`Simulator.act`, then call
 :meth:`Simulator.advance` again. Floors are 1..F; times are seconds of the day.
+
+The clock always moves (DESIGN.md §2): every stop, run and idle wait lasts a positive
+time, so a step that covers no time (a constant-kinematics car told to stop where it is)
+is followed by one that does.
 """
 
 from __future__ import annotations
 
 import heapq
+import math
+import operator
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -60,6 +66,9 @@ class Status(IntEnum):
 
 _ARRIVAL, _CAR, _PATIENCE = 0, 1, 2
 _SIGN = (0, 1, -1)  # floor step per Direction
+#: ISO 8100-1's design mass of one passenger (kg): what a dispatcher assumes of someone
+#: it cannot weigh.
+NOMINAL_PASSENGER_KG = 75.0
 
 
 class Car:
@@ -110,13 +119,27 @@ class Simulator:
 
     Args:
         config: the validated building, car, traffic and env settings.
-        passengers: the day's stream (sorted by time, each time >= ``traffic.start_s``).
+        passengers: the stream to serve, checked against the building (floors, weights)
+            and the clock (no arrival before ``start_s``).
+        start_s: the clock at the start (default ``traffic.start_s``).
+        stop_when_done: :meth:`advance` stops for good once every passenger has been
+            delivered or has abandoned (an episode that terminates). ``False`` keeps the
+            building running until the clock reaches ``until`` (a window of the day,
+            which ends by truncation).
         trace: keep a log of ``(time_s, car, floor, what, who)`` for plots and debugging:
             ``what`` is ``depart`` (leaves rest), ``pass`` (a decision point), ``stop``,
             ``alight`` or ``board`` (``who`` is the passenger; 0 otherwise).
     """
 
-    def __init__(self, config: Config, passengers: Passengers, trace: bool = False) -> None:
+    def __init__(
+        self,
+        config: Config,
+        passengers: Passengers,
+        *,
+        start_s: float | None = None,
+        stop_when_done: bool = True,
+        trace: bool = False,
+    ) -> None:
         b, c = config.building, config.car
         self.config = config
         self.floors = b.floors
@@ -128,7 +151,8 @@ class Simulator:
         self.capacity_persons = c.capacity_persons if c.capacity_persons is not None else 1 << 30
         self.idle_max_s = config.env.idle_max_s
         self.patience_s = config.traffic.patience_s
-        self.time = config.traffic.start_s
+        self.time = float(config.traffic.start_s if start_s is None else start_s)
+        passengers.check(config, start_s=self.time, end_s=math.inf)
         self.cars = [Car(i, f, self.floors) for i, f in enumerate(config.start_floors)]
         self.trace: list[tuple[float, int, int, str, int]] | None = [] if trace else None
 
@@ -139,6 +163,8 @@ class Simulator:
         self.destination = [r[2] for r in rows]
         self.weight_kg = [r[3] for r in rows]
         n = self.n_passengers = len(rows)
+        # advance stops for good once this many have finished (n + 1: never)
+        self._stop_after = n if stop_when_done else n + 1
         self.status = [Status.NOT_ARRIVED] * n
         self.car_of = [-1] * n
         self.board_s = [float("nan")] * n
@@ -148,6 +174,13 @@ class Simulator:
             [],
             [[] for _ in range(self.floors + 1)],
             [[] for _ in range(self.floors + 1)],
+        ]
+        #: call_s[direction][floor]: when that hall button was last registered: at the
+        #: first arrival to an empty queue, and anew when a car leaves people waiting
+        self.call_s: list[list[float]] = [
+            [],
+            [math.nan] * (self.floors + 1),
+            [math.nan] * (self.floors + 1),
         ]
         self.n_waiting = 0
         self.n_riding = 0
@@ -183,6 +216,15 @@ class Simulator:
         """Whether the hall button for ``direction`` is lit at ``floor``."""
         return bool(self.queues[direction][floor])
 
+    def has_room(self, index: int) -> bool:
+        """Whether one more nominal passenger (:data:`NOMINAL_PASSENGER_KG`) fits in car
+        ``index``: what a dispatcher, who cannot weigh the hall, can know."""
+        car = self.cars[index]
+        return (
+            len(car.riders) < self.capacity_persons
+            and car.load_kg + NOMINAL_PASSENGER_KG <= self.capacity_kg
+        )
+
     def legal(self, index: int) -> tuple[bool, bool, bool, bool, bool]:
         """Which of the five actions car ``index`` may take now (DESIGN.md §2 masks)."""
         car = self.cars[index]
@@ -207,8 +249,19 @@ class Simulator:
     # --- taking decisions -----------------------------------------------------------
 
     def act(self, index: int, action: int) -> None:
-        """Apply a legal action to a deciding car (the env validates and masks first)."""
+        """Apply ``action`` to car ``index``, which must be at a decision point and allowed
+        it by :meth:`legal`; anything else raises ``ValueError``."""
+        n = len(self.cars)
+        if isinstance(index, bool) or not 0 <= _integer(index) < n:
+            raise ValueError(f"act: car must be an index in 0..{n - 1} (got {index!r})")
         car = self.cars[index]
+        if isinstance(action, bool) or not 0 <= _integer(action) < len(Action):
+            raise ValueError(f"act: action must be an integer in 0..4 (got {action!r})")
+        if not car.deciding:
+            raise ValueError(f"act: car {index} is not at a decision point (got {action!r})")
+        if not self.legal(index)[action]:
+            name = Action(action).name
+            raise ValueError(f"act: {name} is not allowed for car {index} now (got {action!r})")
         car.deciding = False
         self.n_deciding -= 1
         self.decisions += 1
@@ -332,11 +385,12 @@ class Simulator:
     # --- the event loop -------------------------------------------------------------
 
     def advance(self, until: float) -> float:
-        """Run events until a car is at a decision point, everyone is done, or the clock
-        reaches ``until``. Returns the simulated seconds that passed."""
+        """Run events until a car is at a decision point, the clock reaches ``until``, or
+        (with ``stop_when_done``) everyone is done. Returns the simulated seconds that
+        passed."""
         start = self.time
         queue = self._queue
-        while queue and self.n_finished < self.n_passengers:
+        while queue and self.n_finished < self._stop_after:
             t = queue[0][0]
             if t > until or (t > self.time and self.n_deciding):
                 break
@@ -356,7 +410,7 @@ class Simulator:
                 self._clock(t)
                 self._abandon(a)
             self.events += 1
-        if not self.done and not self.n_deciding:
+        if self.n_finished < self._stop_after and not self.n_deciding:
             self._clock(until)  # nothing more happens before ``until``
         return self.time - start
 
@@ -380,6 +434,8 @@ class Simulator:
         elif phase == Phase.BRAKING:
             self._come_to_rest(car)
         else:  # a door cycle ended, or an idle car's wait ran out
+            if phase == Phase.DOORS and self.queues[car.direction][car.floor]:
+                self.call_s[car.direction][car.floor] = self.time  # left waiting: pressed anew
             car.phase = Phase.STOPPED
             if car.asleep:
                 car.asleep = False
@@ -418,11 +474,15 @@ class Simulator:
                 and not self.queues[sense][floor]
             ):
                 self._board(car, pid)
-                car.busy_until_s += self.transfer_time_s
-                self._schedule(car, car.busy_until_s)
+                if self.transfer_time_s:
+                    car.busy_until_s += self.transfer_time_s
+                    self._schedule(car, car.busy_until_s)
                 break
         else:
-            self.queues[sense][floor].append(pid)
+            queue = self.queues[sense][floor]
+            if not queue:
+                self.call_s[sense][floor] = self.time
+            queue.append(pid)
             if self.patience_s is not None:
                 self._push(self.time + self.patience_s, _PATIENCE, pid, 0)
         self._wake_idle()
@@ -437,7 +497,10 @@ class Simulator:
         self._waiting_arrival_sum -= self.arrival_s[pid]
 
     def _schedule(self, car: Car, t: float) -> None:
-        """Make ``t`` car's one pending event, superseding any earlier one."""
+        """Make ``t`` car's one pending event, superseding any earlier one. Every car event
+        lies ahead; a duration below the clock's resolution still moves it one tick."""
+        if t <= self.time:
+            t = math.nextafter(self.time, math.inf)
         car.token += 1
         self._push(t, _CAR, car.index, car.token)
 
@@ -448,6 +511,25 @@ class Simulator:
     def _log(self, car: Car, what: str, who: int) -> None:
         if self.trace is not None:
             self.trace.append((self.time, car.index, car.floor, what, who))
+
+
+def call_age_s(sim: Simulator, floor: int, direction: Direction) -> float:
+    """How long a hall call has waited, as ``env.hall_sensing`` lets the group know it: the
+    oldest waiter's wait (``counts``) or the time since registration (``buttons``)."""
+    queue = sim.queues[direction][floor]
+    if not queue:
+        return 0.0
+    if sim.config.env.hall_sensing == "counts":
+        return sim.time - sim.arrival_s[queue[0]]
+    return sim.time - sim.call_s[direction][floor]
+
+
+def _integer(value: object) -> int:
+    """``value`` as an int if it is an integer (Python or NumPy), else -1."""
+    try:
+        return operator.index(value)
+    except TypeError:
+        return -1
 
 
 class CarView(NamedTuple):
@@ -467,10 +549,16 @@ class CarView(NamedTuple):
 
 
 class BuildingView:
-    """A read-only view of a running simulator, for heuristic dispatchers."""
+    """A read-only view of a running simulator, for heuristic dispatchers.
+
+    What it tells about the halls follows ``env.hall_sensing`` (DESIGN.md §4): with
+    ``counts`` how many wait at each call and how long the oldest has waited; with
+    ``buttons`` only which buttons are lit and how long since each was registered.
+    """
 
     def __init__(self, sim: Simulator) -> None:
         self._sim = sim
+        self.hall_sensing = sim.config.env.hall_sensing
         self.floors = sim.floors
         self.n_cars = len(sim.cars)
         self.capacity_kg = sim.capacity_kg
@@ -520,12 +608,22 @@ class BuildingView:
         ]
 
     def waiting(self, floor: int, direction: Direction) -> int:
+        """How many wait at this call (``hall_sensing: counts`` only)."""
+        if self.hall_sensing != "counts":
+            raise ValueError(
+                f"waiting: hall_sensing {self.hall_sensing} does not count people (got a count "
+                f"asked for floor {floor})"
+            )
         return len(self._sim.queues[direction][floor])
 
-    def oldest_wait_s(self, floor: int, direction: Direction) -> float:
-        """How long the first passenger in this hall queue has waited (0 if none)."""
-        queue = self._sim.queues[direction][floor]
-        return self._sim.time - self._sim.arrival_s[queue[0]] if queue else 0.0
+    def call_age_s(self, floor: int, direction: Direction) -> float:
+        """How long this call has waited (0 if the button is dark): with ``counts`` the
+        oldest waiter's wait, with ``buttons`` the time since the button was registered."""
+        return call_age_s(self._sim, floor, direction)
+
+    def has_room(self, index: int) -> bool:
+        """Whether one more nominal passenger fits in car ``index``."""
+        return self._sim.has_room(index)
 
     def legal(self, index: int) -> tuple[bool, bool, bool, bool, bool]:
         return self._sim.legal(index)

@@ -9,7 +9,6 @@ the simulated clock (27000 = 07:30); floors are labelled 1..F.
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,11 @@ LUNCH_LENGTH_MEAN_S, LUNCH_LENGTH_SD_S, LUNCH_LENGTH_CUT_S = 1800.0, 300.0, 900.
 VISIT_MIN_S, VISIT_MAX_S = 300.0, 1800.0
 # Body weight: half male N(91, 17) kg, half female N(78, 9) kg, clipped to a sane range.
 MALE_KG, FEMALE_KG, WEIGHT_RANGE_KG = (91.0, 17.0), (78.0, 9.0), (40.0, 180.0)
+#: No generated passenger weighs more (kg): a car must be able to carry them.
+HEAVIEST_PASSENGER_KG = WEIGHT_RANGE_KG[1]
+
+
+_DTYPES = (np.float64, np.int64, np.int64, np.float64)
 
 
 @dataclass(frozen=True)
@@ -45,22 +49,27 @@ class Passengers:
         start_floor: Iterable[int],
         destination_floor: Iterable[int],
         weight_kg: Iterable[float],
+        sort: bool = True,
     ) -> Passengers:
-        """Build a stream from columns, sorting by time (stable for equal times)."""
-        t = np.asarray(list(time_s), dtype=np.float64)
-        order = np.argsort(t, kind="stable")
-        return cls(
-            time_s=t[order],
-            start_floor=np.asarray(list(start_floor), dtype=np.int64)[order],
-            destination_floor=np.asarray(list(destination_floor), dtype=np.int64)[order],
-            weight_kg=np.asarray(list(weight_kg), dtype=np.float64)[order],
-        )
+        """Build a stream from columns, sorted by time (stable for equal times) unless
+        ``sort`` is False."""
+        columns = (time_s, start_floor, destination_floor, weight_kg)
+        stream = cls(*(np.asarray(list(c), dtype=d) for c, d in zip(columns, _DTYPES, strict=True)))
+        return stream.by_time() if sort else stream
 
     @classmethod
-    def from_rows(cls, rows: Sequence[Sequence[float]]) -> Passengers:
+    def from_rows(cls, rows: Sequence[Sequence[float]], sort: bool = True) -> Passengers:
         """Build a stream from ``(time_s, start, destination, weight_kg)`` rows."""
         cols = list(zip(*rows, strict=True)) if rows else [(), (), (), ()]
-        return cls.from_columns(*cols)
+        return cls.from_columns(*cols, sort=sort)
+
+    def by_time(self) -> Passengers:
+        """The same passengers sorted by arrival time (stable for equal times)."""
+        order = np.argsort(self.time_s, kind="stable")
+        return Passengers(*(column[order] for column in self._columns()))
+
+    def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return self.time_s, self.start_floor, self.destination_floor, self.weight_kg
 
     def __len__(self) -> int:
         return len(self.time_s)
@@ -77,6 +86,13 @@ class Passengers:
             )
         )
 
+    def window(self, start_s: float, end_s: float) -> Passengers:
+        """The passengers arriving in ``[start_s, end_s)`` (seconds of the day)."""
+        keep = (self.time_s >= start_s) & (self.time_s < end_s)
+        if keep.all():
+            return self
+        return Passengers(*(column[keep] for column in self._columns()))
+
     def to_csv(self, path: str | Path) -> None:
         """Write the stream in the paper's Table 1 format."""
         with open(path, "w", newline="") as f:
@@ -85,27 +101,44 @@ class Passengers:
             for t, s, d, w in self.rows():
                 writer.writerow((repr(t), s, d, repr(w)))
 
-    def check(self, config: Config, where: str = "passengers") -> None:
-        """Reject rows the building cannot serve (floor out of range, start == destination,
-        a weight no car can carry, a time outside the simulated day)."""
-        for i, row in enumerate(self.rows()):
-            _check_row(row, config, f"{where}: row {i + 1}")
-
-
-def _check_row(row: tuple[float, int, int, float], config: Config, where: str) -> None:
-    t, start, dest, weight = row
-    floors = config.building.floors
-    if not math.isfinite(t) or t < config.traffic.start_s:
-        what = f"time_s must be finite and >= traffic.start_s = {config.traffic.start_s:g}"
-        raise fail(where, what, t)
-    for key, floor in (("start_floor", start), ("destination_floor", dest)):
-        if not 1 <= floor <= floors:
-            raise fail(where, f"{key} must be in 1..{floors}", floor)
-    if start == dest:
-        raise fail(where, "start_floor and destination_floor must differ", start)
-    if not (math.isfinite(weight) and 0 < weight <= config.car.capacity_kg):
-        what = f"weight_kg must be > 0 and <= car.capacity_kg = {config.car.capacity_kg:g}"
-        raise fail(where, what, weight)
+    def check(
+        self,
+        config: Config,
+        where: str = "passengers: row",
+        start_s: float | None = None,
+        end_s: float | None = None,
+        rows: Sequence[int] | None = None,
+    ) -> None:
+        """Reject the first row the building cannot serve: a floor out of range, start ==
+        destination, a weight no car can carry, or a time that is not finite or outside
+        ``[start_s, end_s)`` (default the config's day, ``traffic.start_s`` to
+        ``env.end_s``). The error names ``where`` and the row's number (``rows[i]``, or
+        ``i + 1``)."""
+        t0 = config.traffic.start_s if start_s is None else start_s
+        t1 = config.env.end_s if end_s is None else end_s
+        floors, cap = config.building.floors, config.car.capacity_kg
+        t, start, dest, w = self.time_s, self.start_floor, self.destination_floor, self.weight_kg
+        span = f"[{t0:g}, {t1:g})"
+        if start_s is None and end_s is None:
+            span = f"[traffic.start_s, env.end_s) = {span}"
+        problems = (
+            (~np.isfinite(t) | (t < t0) | (t >= t1), f"time_s must be finite and in {span}", t),
+            ((start < 1) | (start > floors), f"start_floor must be in 1..{floors}", start),
+            ((dest < 1) | (dest > floors), f"destination_floor must be in 1..{floors}", dest),
+            (start == dest, "start_floor and destination_floor must differ", start),
+            (~(np.isfinite(w) & (w > 0) & (w <= cap)),
+             f"weight_kg must be > 0 and <= car.capacity_kg = {cap:g}", w),
+        )  # fmt: skip
+        first = None  # (row, problem) of the earliest bad row, its first problem
+        for k, (bad, _, _) in enumerate(problems):
+            hits = np.flatnonzero(bad)
+            if len(hits) and (first is None or hits[0] < first[0]):
+                first = (int(hits[0]), k)
+        if first is not None:
+            i, k = first
+            _, what, values = problems[k]
+            number = rows[i] if rows is not None else i + 1
+            raise fail(f"{where} {number}", what, values[i].item())
 
 
 def read_csv(path: str | Path, config: Config) -> Passengers:
@@ -118,7 +151,7 @@ def read_csv(path: str | Path, config: Config) -> Passengers:
         raise fail("traffic.path", f"cannot read file: {exc.strerror}", where) from None
     if not lines or tuple(h.strip() for h in lines[0]) != CSV_HEADER:
         raise fail(f"{where}: line 1", f"header must be {','.join(CSV_HEADER)}", lines[:1])
-    rows = []
+    rows, numbers = [], []
     for number, cells in enumerate(lines[1:], start=2):
         if not cells or all(not c.strip() for c in cells):
             continue
@@ -126,12 +159,13 @@ def read_csv(path: str | Path, config: Config) -> Passengers:
         if len(cells) != 4:
             raise fail(line, "must have 4 fields", ",".join(cells))
         try:
-            row = (float(cells[0]), _floor(cells[1]), _floor(cells[2]), float(cells[3]))
+            rows.append((float(cells[0]), _floor(cells[1]), _floor(cells[2]), float(cells[3])))
         except ValueError:
             raise fail(line, "fields must be numbers", ",".join(cells)) from None
-        _check_row(row, config, line)
-        rows.append(row)
-    return Passengers.from_rows(rows)
+        numbers.append(number)
+    stream = Passengers.from_rows(rows, sort=False)
+    stream.check(config, f"{where}: line", rows=numbers)
+    return stream.by_time()
 
 
 def _floor(cell: str) -> int:
@@ -145,16 +179,20 @@ def as_passengers(source: Passengers | str | Path | Sequence, config: Config) ->
     """A stream from a table, a CSV path or rows, validated against ``config``."""
     if isinstance(source, (str, Path)):
         return read_csv(source, config)
-    stream = source if isinstance(source, Passengers) else Passengers.from_rows(source)
-    stream.check(config)
-    return stream
+    if isinstance(source, Passengers):
+        source.check(config)
+        return source
+    stream = Passengers.from_rows(source, sort=False)
+    stream.check(config)  # rows numbered as given
+    return stream.by_time()
 
 
 # --- generators ----------------------------------------------------------------------
 
 
 def generate(config: Config, rng: np.random.Generator) -> Passengers:
-    """Draw one stream from the config's traffic profile."""
+    """Draw one day from the config's traffic profile, cut to the config's window
+    ``[traffic.start_s, env.end_s)`` (never shifted) and checked against the building."""
     profile = config.traffic.profile
     if profile == "csv":
         path = Path(config.traffic.path)
@@ -167,7 +205,9 @@ def generate(config: Config, rng: np.random.Generator) -> Passengers:
         "up_peak": up_peak,
         "uniform": uniform,
     }
-    return generators[profile](config, rng)
+    day = generators[profile](config, rng).window(config.traffic.start_s, config.env.end_s)
+    day.check(config, f"traffic.profile {profile}: row")
+    return day
 
 
 def _weights(rng: np.random.Generator, n: int) -> np.ndarray:

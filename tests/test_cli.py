@@ -68,7 +68,9 @@ def test_set_overrides_and_render(capsys):
     assert main([*args, "--render", "ansi"]) == 0
     captured = capsys.readouterr()
     metrics = json.loads(captured.out)
-    assert metrics["sim_end_s"] == 27300.0
+    # the day is cut at env.end_s: the few who come before 07:35 are all delivered
+    assert metrics["passengers"] == metrics["delivered"] > 0
+    assert metrics["sim_end_s"] < 27300.0 + 200
     assert "car_1" in captured.err  # frames go to stderr when stdout carries the JSON
 
 

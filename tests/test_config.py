@@ -62,7 +62,15 @@ def test_yaml_path_and_mapping(tmp_path):
         ({"building": {"cars": 0}}, "building.cars: must be an integer >= 1 (got 0)"),
         ({"building": {"lobby": 9}}, "building.lobby: must be a floor in 1..8 (got 9)"),
         ({"car": {"capacity_kg": -1}}, "car.capacity_kg: must be a number > 0 (got -1)"),
-        ({"car": {"door_time_s": "slow"}}, "car.door_time_s: must be a number >= 0 (got 'slow')"),
+        ({"car": {"door_time_s": "slow"}}, "car.door_time_s: must be a number > 0 (got 'slow')"),
+        ({"car": {"door_time_s": 0}}, "car.door_time_s: must be a number > 0 (got 0)"),
+        (
+            {"car": {"capacity_kg": 120}},
+            "car.capacity_kg: must be at least 180, the heaviest passenger the three_peak "
+            "profile can generate (got 120.0)",
+        ),
+        ({"env": {"hall_sensing": "cameras"}}, "env.hall_sensing: must be one of counts, buttons"),
+        ({"env": {"action_mask": "all"}}, "env.action_mask: must be one of legal, constrained"),
         ({"car": {"kinematics": "warp"}}, "car.kinematics: must be one of constant, trapezoid"),
         ({"car": {"kinematics": "trapezoid"}}, "car.speed_mps: is required by trapezoid"),
         ({"car": {"start_floors": [1, 2]}}, "car.start_floors: must give one floor or 1 floors"),

@@ -175,31 +175,6 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path):
     assert main(["train", *SMALL, "--out", str(tmp_path / "x"), "--hp", "gamma=fast"]) == 2
 
 
-def test_constraints_remove_the_silly_choices():
-    import egcs
-    from baselines.dqn.constraints import sensible_actions
-    from egcs.sim import Action
-
-    env = egcs.parallel_env("paper")
-    rows = [(27000.0, 1, 3, 80.0), (27000.0, 5, 8, 70.0)]
-    obs, _ = env.reset(options={"passengers": rows})
-    allowed = lambda: [Action(a).name for a in np.flatnonzero(sensible_actions(env.building, 0))]  # noqa: E731
-    assert allowed() == ["OPEN_UP", "UP"]  # empty at rest, calls waiting: no parking
-    env.step({"car_0": Action.OPEN_UP})
-    assert allowed() == ["UP"]  # riders aboard, bound up: carry on
-    env.step({"car_0": Action.UP})
-    assert allowed() == ["UP"]  # floor 2: nobody gets on or off, a loaded car may not stop
-    env.step({"car_0": Action.UP})
-    assert allowed() == ["OPEN_UP"]  # floor 3: the rider wants off
-    env.step({"car_0": Action.OPEN_UP})
-    env.step({"car_0": Action.UP})
-    assert allowed() == ["IDLE", "UP"]  # empty and moving: may stop (to park or turn round)
-    swept = sensible_actions(env.building, 0, sweep=True)
-    assert [Action(a).name for a in np.flatnonzero(swept)] == ["UP"]  # not with a call ahead
-    env.step({"car_0": Action.UP})
-    assert allowed() == ["IDLE", "OPEN_UP", "UP"]  # floor 5 has an up call
-
-
 def test_tensorboard_logging_or_a_clear_error(tmp_path, capsys):
     import importlib.util
 

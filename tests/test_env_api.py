@@ -169,14 +169,14 @@ def test_a_passenger_at_an_idle_cars_floor_gets_a_decision_at_once():
 
 
 def test_truncation_at_end_s_and_max_cycles_keep_all_cars_to_the_end():
-    env = egcs.parallel_env("office_4car", overrides={"env.end_s": 27600})
+    env = egcs.parallel_env("office_4car", overrides={"env.end_s": 33000})
     obs, _ = env.reset(seed=0)
     policy = RandomPolicy(env, seed=0)
     while env.agents:
         obs, _, terms, truncs, infos = env.step(policy.act(obs, {}))
         assert len(terms) == 4
     assert all(truncs.values()) and not any(terms.values())
-    assert infos["car_0"]["time_s"] == 27600.0
+    assert infos["car_0"]["time_s"] == 33000.0
     m = env.metrics()
     assert m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"]
     assert m["undelivered"] > 0

@@ -89,7 +89,7 @@ def test_seed_and_window_parsing():
         (["--seeds", "4:2"], "error: --seeds: the range holds no seed"),
         (["--seeds", "a:b"], "error: --seeds: must look like 0:10"),
         (["--config", "missing.yaml"], "error: config: no such bundled config or file"),
-        (["--set", "car.door_time_s=-1"], "error: car.door_time_s: must be a number >= 0"),
+        (["--set", "car.door_time_s=0"], "error: car.door_time_s: must be a number > 0 (got 0)"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(args, message):

@@ -78,12 +78,12 @@ def test_full_car_leaves_someone_behind_who_keeps_the_call_lit():
 
 
 def test_weight_capacity_blocks_boarding_in_arrival_order():
-    cfg = make_config(car__capacity_kg=150.0)
-    rows = [(T0, 1, 2, 80.0), (T0, 1, 2, 80.0)]
+    cfg = make_config(car__capacity_kg=200.0)
+    rows = [(T0, 1, 2, 110.0), (T0, 1, 2, 110.0)]
     plan = [(T0, O_UP), (T0, UP), (T0, O_DOWN), (T0, DOWN), (T0, O_UP), (T0, UP), (T0, O_DOWN)]
     sim = drive(cfg, rows, scripted(plan))
     assert times(sim, 0) == (0.0, 20.0)
-    # 80 + 80 > 150 kg: the second waits until the car is back at T0 + 20 + 15 + 5.
+    # 110 + 110 > 200 kg: the second waits until the car is back at T0 + 20 + 15 + 5.
     assert times(sim, 1) == (40.0, 60.0)
 
 

@@ -21,7 +21,7 @@ import torch
 from egcs.config import Config, fail, load_config
 from egcs.observations import OBSERVATIONS
 
-FORMAT = "egcs-dqn/1"
+FORMAT = "egcs-dqn/2"
 MODEL, STATE, LOG = "model.pt", "state.pt", "log.csv"
 
 
@@ -64,8 +64,13 @@ def load_model(path: str | Path) -> dict[str, Any]:
 
 
 def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
-    """Refuse a checkpoint trained for another building size or observation layout."""
+    """Refuse a checkpoint trained for another building size, hall sensing, action mask or
+    observation layout."""
     trained = load_config(payload["config"])
+    for key in ("hall_sensing", "action_mask"):
+        mine, theirs = getattr(trained.env, key), getattr(config.env, key)
+        if mine != theirs:
+            raise fail(where, f"trained with env.{key} {mine}, this env has {theirs}", theirs)
     if trained.building.floors != config.building.floors:
         raise fail(
             where,

@@ -1,4 +1,9 @@
-"""A trained DQN as a policy: greedy over each deciding car's legal actions."""
+"""A trained DQN as a policy: greedy over each deciding car's allowed actions.
+
+It decides from observations, masks and infos alone (DESIGN.md §5), so it runs behind
+wrappers, vector envs and remote workers. It needs the env configured as it was trained
+(observation encoding and action mask: :func:`baselines.policy.config_for` does that).
+"""
 
 from __future__ import annotations
 
@@ -9,9 +14,8 @@ import numpy as np
 import torch
 
 from baselines.dqn.checkpoint import check_fits, load_model
-from baselines.dqn.constraints import sensible_actions
 from baselines.dqn.network import QNetwork, masked_argmax
-from egcs.observations import OBSERVATIONS
+from baselines.dqn.parking import QuietParking
 from egcs.sim import Action
 
 
@@ -27,55 +31,39 @@ def build_networks(payload: dict[str, Any], space) -> list[QNetwork]:
 
 
 class DQNPolicy:
-    """Acts with one network (shared) or one per car (independent). It computes the
-    observation encoding it was trained on from the building, so it also runs on a config
-    whose own encoding differs; masks come from the env's observations."""
+    """Acts with one network (shared) or one per car (independent); ``parking`` narrows
+    the env's masks as in training."""
 
-    def __init__(
-        self,
-        env: Any,
-        networks: list[QNetwork],
-        observation: str,
-        constrained: bool,
-        sweep: bool = False,
-    ) -> None:
-        self.env = env.unwrapped
+    def __init__(self, env: Any, networks: list[QNetwork], parking: QuietParking | None) -> None:
+        self.agents = list(env.possible_agents)
         self.networks = networks
-        self.observe = OBSERVATIONS[observation](self.env.config)
-        # the env's own observations serve when they are the encoding trained on
-        self.recompute = list(self.env.observe.layout) != list(self.observe.layout)
-        self.constrained, self.sweep = constrained, sweep
+        self.parking = parking
 
     @classmethod
     def load(cls, path: str | Path, env: Any) -> DQNPolicy:
         payload = load_model(path)
-        check_fits(payload, env.unwrapped.config, f"dqn:{path}")
+        config = env.unwrapped.config
+        check_fits(payload, config, f"dqn:{path}")
         torch.set_num_threads(1)
-        observe = OBSERVATIONS[payload["observation"]](env.unwrapped.config)
-        nets = build_networks(payload, observe.space)
-        hp = payload["hyperparameters"]
-        return cls(env, nets, payload["observation"], hp["constrained"], hp.get("sweep", False))
+        space = env.observation_space(env.possible_agents[0])["observation"]
+        parking = None
+        if payload["hyperparameters"]["idle_only_when_quiet"]:
+            parking = QuietParking(payload["layout"], config.building.floors)
+        return cls(env, build_networks(payload, space), parking)
 
     def reset(self, seed: int | None = None) -> None:
         pass
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
-        agents = self.env.possible_agents
-        sim = self.env.sim
-        deciding = [i for i in range(len(agents)) if sim.cars[i].deciding]
-        actions = dict.fromkeys(agents, int(Action.IDLE))
+        actions = dict.fromkeys(self.agents, int(Action.IDLE))
+        deciding = [i for i, agent in enumerate(self.agents) if infos[agent]["deciding"]]
         if not deciding:
             return actions
-        if self.recompute:
-            vectors = self.observe(sim)
-        else:
-            vectors = [obs[agent]["observation"] for agent in agents]
-        if self.constrained:
-            building = self.env.building
-            masks = np.array([sensible_actions(building, i, self.sweep) for i in deciding])
-        else:
-            masks = np.array([obs[agents[i]]["action_mask"] for i in deciding], dtype=bool)
-        x = torch.as_tensor(np.stack([vectors[i] for i in deciding]))
+        x = np.stack([obs[self.agents[i]]["observation"] for i in deciding])
+        masks = np.stack([obs[self.agents[i]]["action_mask"] for i in deciding]).astype(bool)
+        if self.parking is not None:
+            masks = self.parking(x, masks)
+        x = torch.as_tensor(x)
         with torch.no_grad():
             if len(self.networks) == 1:
                 q = self.networks[0](x)
@@ -83,5 +71,5 @@ class DQNPolicy:
                 q = torch.cat([self.networks[i](x[k : k + 1]) for k, i in enumerate(deciding)])
             best = masked_argmax(q, torch.as_tensor(masks))
         for k, i in enumerate(deciding):
-            actions[agents[i]] = int(best[k])
+            actions[self.agents[i]] = int(best[k])
         return actions

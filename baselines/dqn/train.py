@@ -25,8 +25,8 @@ import supersuit as ss
 import torch
 
 from baselines.dqn.checkpoint import FORMAT, LOG, MODEL, STATE, save_atomic, versions
-from baselines.dqn.constraints import sensible_actions
 from baselines.dqn.network import QNetwork, masked_argmax, soft_update, td_update
+from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
@@ -35,7 +35,7 @@ from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
 from egcs.observations import OBSERVATIONS
 from egcs.sim import Action
-from egcs.traffic import Passengers, generate
+from egcs.traffic import generate
 
 #: Training days are drawn from seeds at and above this, never from evaluation seeds.
 TRAIN_SEED_BASE = 10_000
@@ -57,8 +57,6 @@ class DQNConfig:
     """Observation encoding trained on (``group`` adds time of day and hall-call ages)."""
     window_s: float = 3600.0
     """Train on windows of the day this long (0: whole days); see ``WindowedEnv``."""
-    drain_s: float = 1800.0
-    """How long a training episode may run on after its window closes (s)."""
     gamma: float = 0.99
     """Discount per simulated second: a transition spanning dt seconds is discounted γ^dt."""
     learning_rate: float = 1e-4
@@ -95,11 +93,11 @@ class DQNConfig:
     guide_share: float = 0.8
     """Share of exploring decisions that follow ``guide``."""
     constrained: bool = True
-    """Apply Crites & Barto's hard constraints (``baselines.dqn.constraints``) on top of
-    the env's mask, when acting and in the targets."""
-    sweep: bool = True
-    """With the constraints, an empty moving car may turn round only when no call waits
-    ahead (collective control's rule; stops ping-pong loops between two floors)."""
+    """Train with the env's Crites & Barto mask (``env.action_mask: constrained``, see
+    ``egcs.masks``), when acting and in the targets; the trained policy then plays on it."""
+    idle_only_when_quiet: bool = True
+    """On top of the env's mask, an empty car at rest parks only while no hall button is
+    lit (``baselines.dqn.parking``; needs the ``group`` observation)."""
     eval_every: int = 25_000
     """Building steps between evaluations and checkpoints."""
     eval_seeds: tuple[int, ...] = (900, 901, 902)
@@ -118,6 +116,10 @@ class DQNConfig:
         if self.observation not in OBSERVATIONS:
             raise fail(
                 "--hp observation", f"must be one of {', '.join(OBSERVATIONS)}", self.observation
+            )
+        if self.idle_only_when_quiet and self.observation != "group":
+            raise fail(
+                "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
             )
 
     def replace(self, overrides: dict[str, Any]) -> DQNConfig:
@@ -143,35 +145,32 @@ class DQNConfig:
 
 
 class WindowedEnv(ElevatorEnv):
-    """The building, but every episode is a window of ``window_s`` seconds of a day: the
-    day is drawn as usual, the window starts where a passenger picked at random arrives
-    (so busy hours come up more often) minus up to a window, the cars start empty at
-    their start floors, and the episode is cut off ``drain_s`` after the window closes."""
+    """The building, but every episode is a window of ``window_s`` seconds of a day, run
+    with the env's own window option: the day is drawn as usual, the window starts where a
+    passenger picked at random arrives (so busy hours come up more often) minus up to a
+    window, the cars start empty at their start floors, and the episode ends by
+    truncation at the window's end."""
 
-    def __init__(self, config: Config, window_s: float, drain_s: float) -> None:
+    def __init__(self, config: Config, window_s: float) -> None:
         super().__init__(config)
-        self.day_config, self.window_s, self.drain_s = self.config, window_s, drain_s
+        self.window_s = window_s
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        day = generate(self.day_config, self._rng)
-        if not len(day):
-            self.config = self.day_config
-            return super().reset(options={"passengers": day})
-        pick = day.time_s[self._rng.integers(len(day))]
-        start = max(self.day_config.traffic.start_s, pick - self._rng.uniform(0, self.window_s))
-        keep = (day.time_s >= start) & (day.time_s < start + self.window_s)
-        stream = Passengers(*(column[keep] for column in dataclasses.astuple(day)))
-        end = start + self.window_s + self.drain_s
-        self.config = self.day_config.replace({"traffic.start_s": start, "env.end_s": end})
-        return super().reset(options={"passengers": stream})
+        day = generate(self.config, self._rng)
+        start = self.config.traffic.start_s
+        if len(day):
+            pick = day.time_s[self._rng.integers(len(day))]
+            start = max(start, pick - self._rng.uniform(0, self.window_s))
+        window = {"passengers": day, "start_s": start, "end_s": start + self.window_s}
+        return super().reset(options=window)
 
 
 def make_vec_env(config: Config, hp: DQNConfig):
     """``num_envs`` copies of the building, every car a sub-env (SuperSuit)."""
     if hp.window_s > 0:
-        env: ElevatorEnv = WindowedEnv(config, hp.window_s, hp.drain_s)
+        env: ElevatorEnv = WindowedEnv(config, hp.window_s)
     else:
         env = ElevatorEnv(config)
     vec = ss.pettingzoo_env_to_vec_env_v1(env)
@@ -203,7 +202,11 @@ class Run:
         ]
         self.buildings = [v.par_env for v in self.vec.vec_envs]  # the envs inside SuperSuit
         self.guides = [make_policy(hp.guide, env, hp.seed) for env in self.buildings if hp.guide]
-        self.mask = self.masks(self.obs["action_mask"], self.deciding)
+        self.parking = None
+        if hp.idle_only_when_quiet:
+            layout = self.buildings[0].observe.layout
+            self.parking = QuietParking(layout, config.building.floors)
+        self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
         self.q_target = [copy.deepcopy(q) for q in self.q]
         self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], len(Action)) for _ in self.q]
@@ -224,14 +227,11 @@ class Run:
 
     # --- acting --------------------------------------------------------------------
 
-    def masks(self, env_masks: np.ndarray, deciding: np.ndarray) -> np.ndarray:
-        """The env's masks, narrowed by the constraints for the deciding cars."""
-        masks = env_masks.astype(bool)
-        if self.hp.constrained:
-            for j in np.flatnonzero(deciding):
-                b, car = divmod(j, self.n_cars)
-                masks[j] = sensible_actions(self.buildings[b].building, car, self.hp.sweep)
-        return masks
+    def masks(self, obs: np.ndarray, env_masks: np.ndarray) -> np.ndarray:
+        """The env's masks (bool), narrowed by the parking rule if it is on."""
+        if self.parking is None:
+            return env_masks.astype(bool)
+        return self.parking(obs, env_masks)
 
     def act(self, eps: float) -> np.ndarray:
         """Masked ε-greedy for the deciding cars, batched per network; IDLE for the busy."""
@@ -266,15 +266,13 @@ class Run:
     def env_step(self, actions: np.ndarray) -> None:
         obs, rewards, terms, truncs, infos = self.vec.step(actions)
         terms, truncs = terms.astype(bool), truncs.astype(bool)
-        final = {
-            j: (
-                infos[j]["terminal_observation"]["observation"],
-                infos[j]["terminal_observation"]["action_mask"].astype(bool),
-            )
-            for j in np.flatnonzero(terms | truncs)
-        }
+        final = {}
+        for j in np.flatnonzero(terms | truncs):
+            last = infos[j]["terminal_observation"]
+            x = last["observation"]
+            final[j] = (x, self.masks(x[None], last["action_mask"][None])[0])
         self.deciding = np.array([info["deciding"] for info in infos], dtype=bool)
-        self.mask = self.masks(obs["action_mask"], self.deciding)
+        self.mask = self.masks(obs["observation"], obs["action_mask"])
         closed = self.builder.step(
             rewards,
             np.array([info["dt"] for info in infos]),
@@ -319,8 +317,7 @@ class Run:
         totals, delivered = [], []
         for seed in self.hp.eval_seeds:
             env = ElevatorEnv(self.config)
-            policy = DQNPolicy(env, self.q, self.hp.observation, self.hp.constrained, self.hp.sweep)
-            m = run_episode(env, policy, seed=seed)
+            m = run_episode(env, DQNPolicy(env, self.q, self.parking), seed=seed)
             totals.append(m["mean_total_s"])
             delivered.append(m["delivered"] / max(1, m["passengers"]))
         self.last_eval = float(np.mean(totals))
@@ -389,7 +386,8 @@ def train(
     """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``."""
     hp.check()
     torch.set_num_threads(hp.torch_threads)
-    config = config.replace({"env.observation": hp.observation})
+    mask = "constrained" if hp.constrained else "legal"
+    config = config.replace({"env.observation": hp.observation, "env.action_mask": mask})
     out.mkdir(parents=True, exist_ok=True)
     run = load_run(out) if resume else Run(config, hp)
     if resume:

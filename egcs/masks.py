@@ -1,0 +1,97 @@
+"""Action masks (DESIGN.md §4): what the building allows, and Crites & Barto's constraints.
+
+``legal`` masks only what the building forbids (:meth:`egcs.sim.Simulator.legal`).
+``constrained`` adds Crites & Barto's (1996) hard constraints, so that any RL library
+spends its learning on real choices:
+
+- no passing a floor a rider wants: a moving car at a rider's floor stops and opens,
+  serving its way (at the top floor down, at the bottom up);
+- no reversing or idling with riders aboard: a loaded car at rest sets off towards its
+  riders (on in its direction while a rider's floor lies ahead); a loaded moving car
+  carries on or stops to pick up its way;
+- no stopping where nobody boards or alights: a car opens only for a rider's floor or a
+  lit hall call in that call's direction, and a loaded car only while it has room for one
+  more nominal passenger.
+  An empty moving car may still stop with its doors shut when no hall call waits ahead of
+  it: it has nothing left in that direction and must be able to turn round or park.
+
+Masks read only what a car and the group know: the car's own state and riders' floors,
+and which hall buttons are lit.
+"""
+
+from __future__ import annotations
+
+from egcs.sim import Action, Direction, Phase, Simulator
+
+_OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
+_MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+
+Mask = tuple[bool, bool, bool, bool, bool]
+
+
+def legal_mask(sim: Simulator, index: int) -> Mask:
+    """The building's own rules (DESIGN.md §2)."""
+    return sim.legal(index)
+
+
+def constrained_mask(sim: Simulator, index: int) -> Mask:
+    """The legal actions of car ``index`` that keep Crites & Barto's constraints (the
+    legal ones if none would)."""
+    legal = sim.legal(index)
+    car = sim.cars[index]
+    if not car.deciding:
+        return legal
+    here, calls, queues = car.floor, car.calls, sim.queues
+    allowed = [False] * len(Action)
+    if calls[here]:  # a rider wants off here: stop and open, serving our way
+        allowed[_OPEN[_served(sim, here, car.motion or car.direction)]] = True
+    elif car.riders:
+        if car.phase == Phase.MOVING:
+            allowed[_MOVE[car.motion]] = True
+            allowed[_OPEN[car.motion]] = bool(queues[car.motion][here]) and sim.has_room(index)
+        else:
+            allowed[_MOVE[_towards_riders(car.floor, car.direction, calls)]] = True
+    else:
+        # an empty car takes anyone: every passenger fits in it (car.capacity_kg)
+        allowed[Action.OPEN_UP] = bool(queues[Direction.UP][here])
+        allowed[Action.OPEN_DOWN] = bool(queues[Direction.DOWN][here])
+        if car.phase == Phase.MOVING:
+            allowed[_MOVE[car.motion]] = True
+            allowed[Action.IDLE] = not _call_ahead(sim, here, car.motion)
+        else:
+            allowed[Action.IDLE] = allowed[Action.UP] = allowed[Action.DOWN] = True
+    mask = tuple(a and b for a, b in zip(allowed, legal, strict=True))
+    return mask if any(mask) else legal
+
+
+def _served(sim: Simulator, floor: int, sense: Direction) -> Direction:
+    """The direction a stop at ``floor`` serves when the car travels ``sense``."""
+    if floor == sim.floors:
+        return Direction.DOWN
+    if floor == 1:
+        return Direction.UP
+    return sense if sense != Direction.NONE else Direction.UP
+
+
+def _towards_riders(floor: int, direction: Direction, calls: list[int]) -> Direction:
+    """Where a loaded car at rest heads: on in ``direction`` while a rider's floor lies
+    ahead, else towards the nearest rider's floor."""
+    above = any(calls[floor + 1 :])
+    below = any(calls[1:floor])
+    if direction == Direction.UP and above or direction == Direction.DOWN and below:
+        return direction
+    if above and below:
+        nearest_up = next(f for f in range(floor + 1, len(calls)) if calls[f])
+        nearest_down = next(f for f in range(floor - 1, 0, -1) if calls[f])
+        return Direction.UP if nearest_up - floor <= floor - nearest_down else Direction.DOWN
+    return Direction.UP if above else Direction.DOWN
+
+
+def _call_ahead(sim: Simulator, floor: int, sense: Direction) -> bool:
+    """Whether a hall button is lit beyond ``floor`` in direction ``sense``."""
+    ahead = range(floor + 1, sim.floors + 1) if sense == Direction.UP else range(1, floor)
+    up, down = sim.queues[Direction.UP], sim.queues[Direction.DOWN]
+    return any(up[f] or down[f] for f in ahead)
+
+
+MASKS = {"legal": legal_mask, "constrained": constrained_mask}
