@@ -2,7 +2,9 @@
 
 Every policy plays the same seeds (so the same passenger streams). The base-line B is the
 naïve dispatcher on the same building reduced to one car, replaying the n-car building's
-streams; a policy *beats the threshold* when its mean total time is below B / n.
+streams; a policy *beats the threshold* when its mean total time is below B / n and it
+left nobody undelivered on any seed (DESIGN.md §6). Summaries never drop a seed: a
+metric undefined on one seed (nobody delivered) is undefined in the summary.
 Runs go to a process pool, one day per task.
 """
 
@@ -107,14 +109,21 @@ def run_task(task: Task) -> dict[str, Any]:
 
 
 def summarise(per_seed: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
-    """Mean and standard deviation (ddof 0) of every metric over seeds."""
+    """Mean and standard deviation (ddof 0) of every metric over all seeds (NaN if the
+    metric is undefined on any of them)."""
     mean, std = {}, {}
     for key in METRIC_KEYS:
         values = np.array([m[key] for m in per_seed], dtype=float)
-        finite = values[np.isfinite(values)]
-        mean[key] = float(finite.mean()) if len(finite) else math.nan
-        std[key] = float(finite.std()) if len(finite) else math.nan
+        mean[key], std[key] = float(values.mean()), float(values.std())
     return {"mean": mean, "std": std}
+
+
+def beats_threshold(per_seed: list[dict[str, Any]], threshold_s: float) -> bool:
+    """Whether a policy beats base-line/n: its mean total time over the seeds is below
+    ``threshold_s`` and it left nobody undelivered on any seed."""
+    if any(m["undelivered"] for m in per_seed):
+        return False  # a policy that strands passengers beats nothing
+    return bool(np.mean([m["mean_total_s"] for m in per_seed]) < threshold_s)
 
 
 def evaluate(
@@ -161,7 +170,7 @@ def evaluate(
         "sum_total_s": b_sum,
         "threshold_sum_total_s": b_sum / n,
         "beats": {
-            name: bool(results["policies"][name]["mean"]["mean_total_s"] < b_mean / n)
+            name: beats_threshold(results["policies"][name]["per_seed"], b_mean / n)
             for name in policies
         },
     }
@@ -196,7 +205,11 @@ def format_table(results: dict[str, Any]) -> str:
     rows = []
     for name, res in results["policies"].items():
         cells = [_cell(res["mean"][k], res["std"][k], k) for k, _ in TABLE]
-        rows.append([name, *cells, "yes" if base["beats"][name] else "no"])
+        stranded = sum(m["undelivered"] for m in res["per_seed"])
+        verdict = "yes" if base["beats"][name] else "no"
+        if stranded:
+            verdict += f" ({stranded} stranded)"
+        rows.append([name, *cells, verdict])
     cells = []
     for key, _ in TABLE:
         if key in SCALED:
@@ -219,6 +232,8 @@ def format_table(results: dict[str, Any]) -> str:
         line(header),
         *(line(r) for r in rows),
     ]
+    if any("n/a" in r for r in rows):
+        lines.append("n/a: undefined on at least one seed (nobody delivered that day)")
     return "\n".join(lines)
 
 

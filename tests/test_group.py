@@ -32,30 +32,47 @@ def situation(policy: str):
     return dispatcher, dispatcher.act(obs, infos)
 
 
+def finish(dispatcher, actions):
+    """Play the situation to its end; return which car carried each passenger."""
+    env = dispatcher.env
+    while env.agents:
+        obs, _, _, _, infos = env.step(actions)
+        actions = dispatcher.act(obs, infos)
+    return env.sim.car_of
+
+
 def test_eta_counts_committed_stops():
     # Car 0: 5 s of doors left, then 3 stops of 15 s and 4 floors of 5 s: 70 s.
     # Car 1: 5 floors of 5 s: 25 s. ETA sends car 1 although car 0 is a floor nearer.
     eta, actions = situation("eta")
-    assert eta.assigned == {Stop(5, UP): {1}}
     assert actions["car_1"] == Action.DOWN
     car0, car1 = eta.env.building.cars()
     assert eta.arrival_s(eta.env.building, car0, set(), Stop(5, UP)) == 70.0
     assert eta.arrival_s(eta.env.building, car1, set(), Stop(5, UP)) == 25.0
+    assert finish(eta, actions)[3] == 1
 
 
 def test_collective_sends_the_nearest_car_in_floors():
     collective, actions = situation("collective")
-    assert collective.assigned == {Stop(5, UP): {0}}
     assert actions["car_1"] == Action.IDLE
+    assert finish(collective, actions)[3] == 0
 
 
-def test_crowded_call_gets_more_than_one_car():
-    env = egcs.parallel_env("paper", overrides={"building.cars": 2, "car.capacity_persons": 4})
+@pytest.mark.parametrize("policy", ["collective", "eta"])
+def test_crowded_call_gets_more_than_one_car(policy):
+    # 6 wait at the lobby, 4 fit in a car; car 0 is there, car 1 at the top floor.
+    overrides = {"building.cars": 2, "car.capacity_persons": 4, "car.start_floors": [1, 8]}
     rows = [(27000.0, 1, 8, 70.0)] * 6
-    obs, infos = env.reset(options={"passengers": rows})
-    eta = make_policy("eta", env, seed=0)
-    eta.act(obs, infos)
-    assert eta.assigned == {Stop(1, UP): {0, 1}}  # 6 waiting, 4 fit in one car
+    env = egcs.parallel_env("paper", overrides=overrides)
+    run_episode(env, make_policy(policy, env), options={"passengers": rows})
+    assert env.sim.car_of == [0, 0, 0, 0, 1, 1]
+    assert env.sim.board_s == [27000.0] * 4 + [27035.0] * 2  # counted: car 1 sets off at once
+    # Seeing buttons only, car 0 answers alone; at car 1's next decision (woken after
+    # idle_max_s = 10 s) car 0 stands full at the lit call, so car 1 sets off: 7 floors.
+    env = egcs.parallel_env("paper", overrides={**overrides, "env.hall_sensing": "buttons"})
+    run_episode(env, make_policy(policy, env), options={"passengers": rows})
+    assert env.sim.car_of == [0, 0, 0, 0, 1, 1]
+    assert env.sim.board_s == [27000.0] * 4 + [27045.0] * 2
 
 
 @pytest.mark.parametrize("policy", ["collective", "eta"])
@@ -68,6 +85,25 @@ def test_worked_examples(policy):
 
 
 @pytest.mark.parametrize("policy", ["collective", "eta"])
+def test_buttons_only_a_call_left_behind_counts_as_the_load_that_left(policy):
+    # Cars at 1, 5 and 8 (4 persons each); 10 wait at the lobby, 2 at floor 5 going down.
+    # Car 0 loads 4 at once; car 1 takes floor 5 and is sent on to the lobby (room for 2).
+    # As car 0 leaves at 27015 the lobby call lights anew: it counts as the 4 car 0 left
+    # with, more than car 1 has room for, so car 2 sets off from floor 8 then (35 s).
+    overrides = {
+        "building.cars": 3,
+        "car.capacity_persons": 4,
+        "car.start_floors": [1, 5, 8],
+        "env.hall_sensing": "buttons",
+    }
+    rows = [(27000.0, 1, 8, 70.0)] * 10 + [(27000.0, 5, 1, 70.0)] * 2
+    env = egcs.parallel_env("paper", overrides=overrides)
+    run_episode(env, make_policy(policy, env), options={"passengers": rows})
+    assert env.sim.car_of == [0] * 4 + [1] * 4 + [2] * 2 + [1] * 2
+    assert env.sim.board_s == [27000.0] * 4 + [27035.0] * 4 + [27050.0] * 2 + [27000.0] * 2
+
+
+@pytest.mark.parametrize("policy", ["collective", "eta"])
 @pytest.mark.parametrize(
     "config, overrides",
     [
@@ -76,6 +112,8 @@ def test_worked_examples(policy):
         ("paper", {"building.cars": 3, "building.floors": 2, "traffic.profile": "uniform"}),
         ("heavy_day", {"traffic.profile": "uniform", "traffic.rate_per_s": 0.3}),
         ("paper", {"building.cars": 2, "traffic.profile": "uniform", "traffic.patience_s": 60}),
+        ("crites_barto", {"env.hall_sensing": "buttons"}),
+        ("up_peak", {"traffic.duration_s": 900, "env.hall_sensing": "buttons"}),
     ],
 )
 def test_everyone_accounted_for_and_no_masked_action(policy, config, overrides):

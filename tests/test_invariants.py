@@ -1,6 +1,13 @@
-"""Invariants under random masked policies on many random buildings and days."""
+"""Invariants over the config space that matters, under adversarial policies.
+
+Each property is checked against an independent account: every passenger's fate is
+recounted from the per-passenger records, and the person-seconds the reward must sum to
+are integrated from those records, not read from the simulator's own counters.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -8,74 +15,137 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import egcs
-from baselines import RandomPolicy
+from baselines import make_policy, run_episode
+from egcs.metrics import records
 from egcs.sim import Direction, Phase, Status
 
-buildings = st.fixed_dictionaries(
+configs = st.fixed_dictionaries(
     {
         "building.floors": st.integers(2, 12),
-        "building.cars": st.integers(1, 4),
+        "building.cars": st.integers(1, 6),
         "car.capacity_persons": st.sampled_from([None, 1, 3, 8]),
-        "car.capacity_kg": st.sampled_from([200.0, 630.0, 1500.0]),
-        "car.transfer_time_s": st.sampled_from([0.0, 1.0]),
-        "car.door_time_s": st.sampled_from([1.0, 7.5, 15.0]),
+        "car.capacity_kg": st.sampled_from([180.0, 200.0, 630.0, 1500.0]),  # 180: the heaviest
+        "car.transfer_time_s": st.sampled_from([0.0, 1e-3, 1.0]),
+        "car.door_time_s": st.sampled_from([0.05, 1.0, 7.5]),
         "car.turn_time_s": st.sampled_from([0.0, 2.0]),
         "car.kinematics": st.sampled_from(["constant", "trapezoid"]),
+        "car.floor_time_s": st.sampled_from([0.5, 5.0]),
         "car.speed_mps": st.just(1.75),
         "car.accel_mps2": st.just(0.9),
         "traffic.profile": st.just("uniform"),
         "traffic.rate_per_s": st.sampled_from([0.02, 0.1, 0.3]),
-        "traffic.duration_s": st.just(400.0),
-        "traffic.patience_s": st.sampled_from([None, None, 45.0]),
-        "env.idle_max_s": st.sampled_from([3.0, 10.0]),
+        "traffic.duration_s": st.just(300.0),
+        "traffic.patience_s": st.sampled_from([None, None, 45.0, 0.5]),
+        "env.idle_max_s": st.sampled_from([0.5, 3.0, 10.0]),
+        "env.end_s": st.just(27000.0 + 420.0),
+        "env.reward": st.sampled_from(["system", "waiting", "squared_waiting"]),
+        "env.reward_scale": st.sampled_from([1.0, 0.01]),
+        "env.action_mask": st.sampled_from(["legal", "constrained"]),
+        "env.hall_sensing": st.sampled_from(["counts", "buttons"]),
     }
+)
+#: None, or a window (start, end) as reset options, within and around the day
+windows = st.one_of(
+    st.none(),
+    st.tuples(st.floats(27000.0, 27300.0), st.floats(30.0, 200.0)).map(
+        lambda w: {"start_s": w[0], "end_s": w[0] + w[1]}
+    ),
 )
 
 
-def check_building(sim, last_time: float) -> None:
-    assert sim.time >= last_time, "time went backwards"
-    counts = np.bincount(np.asarray(sim.status, dtype=int), minlength=5)
-    assert (
-        counts[Status.WAITING]
-        == sim.n_waiting
-        == sum(len(q) for d in (Direction.UP, Direction.DOWN) for q in sim.queues[d])
-    )
-    assert counts[Status.RIDING] == sim.n_riding == sum(len(c.riders) for c in sim.cars)
-    assert counts.sum() == len(sim.status)  # nobody lost
-    assert sim.n_deciding == sum(c.deciding for c in sim.cars) == len(sim.deciding)
-    assert sim.n_asleep == sum(c.asleep for c in sim.cars)
-    assert not any(c.asleep and c.deciding for c in sim.cars)
+def recount(sim, metrics: dict) -> dict[str, float]:
+    """Check every passenger's record against the metrics; return the person-seconds of
+    waiting, of being inside, and the squared waits, integrated from the records."""
+    end, start = metrics["sim_end_s"], sim.config.traffic.start_s
+    fates = {"delivered": 0, "abandoned": 0, "waiting": 0, "riding": 0, "not_arrived": 0}
+    inside = waiting = squared = total = 0.0
+    for r in records(sim):
+        fates[r["status"]] += 1
+        t = r["time_s"]
+        assert t >= start
+        if r["status"] == "not_arrived":
+            assert t >= end and math.isnan(r["board_s"])
+            continue
+        assert t <= end
+        left = {"delivered": r["alight_s"], "abandoned": t + r["wait_s"]}.get(r["status"], end)
+        boarded = r["board_s"] if r["status"] in ("delivered", "riding") else left
+        assert t <= boarded <= left <= end
+        if r["status"] == "delivered":
+            assert r["total_s"] == r["alight_s"] - t
+            total += r["total_s"]
+        if r["status"] == "abandoned":
+            assert r["wait_s"] == sim.patience_s and r["car"] == ""
+        inside += left - t
+        waiting += boarded - t
+        squared += (boarded - t) ** 2
+    assert fates["delivered"] == metrics["delivered"]
+    assert fates["abandoned"] == metrics["abandoned"]
+    undelivered = fates["waiting"] + fates["riding"] + fates["not_arrived"]
+    assert undelivered == metrics["undelivered"]
+    assert sum(fates.values()) == metrics["passengers"] == len(sim.passengers)
+    assert total == pytest.approx(metrics["sum_total_s"], rel=1e-9, abs=1e-9)
+    return {"system": inside, "waiting": waiting, "squared_waiting": squared}
+
+
+def check_building(sim) -> None:
+    """Where each passenger is, by status, agrees with the queues and the cars."""
+    queued = {p for d in (Direction.UP, Direction.DOWN) for q in sim.queues[d] for p in q}
+    aboard = {p: car.index for car in sim.cars for p in car.riders}
+    for p, status in enumerate(sim.status):
+        assert (status == Status.WAITING) == (p in queued), p
+        assert (status == Status.RIDING) == (p in aboard), p
+        if p in aboard:
+            assert sim.car_of[p] == aboard[p]
     for car in sim.cars:
         assert len(car.riders) <= sim.capacity_persons
+        assert car.load_kg == pytest.approx(sum(sim.weight_kg[p] for p in car.riders), abs=1e-6)
         assert car.load_kg <= sim.capacity_kg + 1e-9
         assert 1 <= car.floor <= sim.floors
         if car.phase == Phase.DOORS:
             assert car.motion == Direction.NONE, "doors open while moving"
-            # everyone for this floor got off when the doors opened
             assert all(sim.destination[p] != car.floor for p in car.riders)
-        for p in car.riders:
-            assert sim.status[p] == Status.RIDING and sim.car_of[p] == car.index
+    assert sim.n_deciding == sum(c.deciding for c in sim.cars)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(overrides=buildings, seed=st.integers(0, 2**16))
-def test_random_policies_never_break_the_building(overrides, seed):
-    env = egcs.parallel_env("paper", overrides=overrides, max_cycles=3000, trace=True)
-    obs, infos = env.reset(seed=seed)
-    policy = RandomPolicy(env, seed=seed)
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(overrides=configs, window=windows, seed=st.integers(0, 2**16))
+def test_adversarial_policies_never_break_the_building(overrides, window, seed):
+    """Random actions over all five for every car, masked or not, busy or not."""
+    env = egcs.parallel_env("paper", overrides=overrides)
+    obs, infos = env.reset(seed=seed, options=window)
     sim = env.unwrapped.sim
-    last = sim.time
-    while env.agents:
-        obs, _, _, _, infos = env.step(policy.act(obs, infos))
-        check_building(sim, last)
-        last = sim.time
-    alighted = {who: floor for _, _, floor, what, who in sim.trace if what == "alight"}
-    delivered = [p for p, s in enumerate(sim.status) if s == Status.DELIVERED]
-    assert sorted(alighted) == delivered
-    assert all(alighted[p] == sim.destination[p] for p in delivered)
+    rng = np.random.default_rng(seed)
+    end_s = env.unwrapped.end_s
+    zero_dt_before = False
+    for _ in range(200_000):  # the episode must end by itself long before this
+        if not env.agents:
+            break
+        actions = {a: int(rng.integers(5)) for a in env.possible_agents}
+        before = sim.time
+        obs_before, infos_before = obs, infos
+        obs, rewards, terms, truncs, infos = env.step(actions)
+        for a, action in actions.items():
+            deciding = infos_before[a]["deciding"]
+            allowed = bool(obs_before[a]["action_mask"][action]) if deciding else action == 0
+            assert infos[a]["illegal_action"] == (not allowed)
+            assert infos[a]["decision"] == deciding
+        dt = infos["car_0"]["dt"]
+        assert dt == sim.time - before >= 0.0
+        if env.agents:  # a step that ends the episode may take no time
+            assert not (zero_dt_before and dt == 0.0), "the clock stood still for two steps"
+        zero_dt_before = dt == 0.0
+        check_building(sim)
+    else:
+        pytest.fail("the episode did not end")
+    assert all(terms.values()) or (all(truncs.values()) and sim.time == end_s)
+    if window is not None:
+        assert not any(terms.values())  # a window ends by truncation
     m = env.metrics()
-    assert m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"]
-    assert all(i["illegal_action"] is False for i in infos.values())
+    cost = recount(sim, m)[overrides["env.reward"]]
+    assert m["episode_return"] == pytest.approx(
+        -overrides["env.reward_scale"] * cost, rel=1e-9, abs=1e-6
+    )
+    assert m["system_person_s"] == pytest.approx(recount(sim, m)["system"], rel=1e-9, abs=1e-6)
 
 
 @settings(max_examples=25, deadline=None)
@@ -84,9 +154,12 @@ def test_random_policies_never_break_the_building(overrides, seed):
     floors=st.integers(2, 10),
     scale=st.sampled_from([1.0, 0.01]),
     kinematics=st.sampled_from(["constant", "trapezoid"]),
+    sensing=st.sampled_from(["counts", "buttons"]),
     seed=st.integers(0, 2**16),
 )
-def test_system_return_is_minus_the_sum_of_total_times(cars, floors, scale, kinematics, seed):
+def test_system_return_is_minus_the_sum_of_total_times(
+    cars, floors, scale, kinematics, sensing, seed
+):
     overrides = {
         "building.cars": cars,
         "building.floors": floors,
@@ -97,21 +170,19 @@ def test_system_return_is_minus_the_sum_of_total_times(cars, floors, scale, kine
         "traffic.rate_per_s": 0.05,
         "traffic.duration_s": 300.0,
         "env.reward_scale": scale,
+        "env.hall_sensing": sensing,
     }
-    env = egcs.parallel_env("paper", overrides=overrides)
-    from baselines import make_policy, run_episode
-
-    m = run_episode(env, make_policy("naive", env, seed=seed), seed=seed)
-    assert m["delivered"] == m["passengers"]  # ran to termination
-    assert m["episode_return"] == pytest.approx(-scale * m["sum_total_s"], rel=1e-9, abs=1e-6)
+    for policy in ("naive", "eta"):
+        env = egcs.parallel_env("paper", overrides=overrides)
+        m = run_episode(env, make_policy(policy, env, seed=seed), seed=seed)
+        assert m["delivered"] == m["passengers"]  # ran to termination
+        assert m["episode_return"] == pytest.approx(-scale * m["sum_total_s"], rel=1e-9, abs=1e-6)
 
 
 def test_waiting_and_squared_rewards_match_the_records():
     env = egcs.parallel_env(
         "crites_barto", overrides={"env.reward": "squared_waiting", "env.reward_scale": 1.0}
     )
-    from baselines import make_policy, run_episode
-
     m = run_episode(env, make_policy("naive", env, seed=3), seed=3)
     assert m["delivered"] == m["passengers"]
     assert m["episode_return"] == pytest.approx(

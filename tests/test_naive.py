@@ -51,11 +51,13 @@ def test_two_empty_cars_do_not_chase_the_same_call():
     policy = make_policy("naive", env, seed=0)
     actions = policy.act(obs, infos)
     assert actions == {"car_0": Action.UP, "car_1": Action.IDLE}
-    obs, infos = env.reset(options={"passengers": [(27000.0, 5, 1, 80.0), (27000.0, 3, 1, 80.0)]})
+    rows = [(27000.0, 5, 1, 80.0), (27000.0, 3, 1, 80.0)]
+    obs, infos = env.reset(options={"passengers": rows})
     policy.reset(0)
     assert policy.act(obs, infos) == {"car_0": Action.UP, "car_1": Action.UP}
-    obs, _, _, _, infos = env.step({"car_0": Action.UP, "car_1": Action.UP})
-    assert policy.claims == {0: 3, 1: 5}
+    run_episode(env, policy, options={"passengers": rows})
+    assert env.sim.car_of == [1, 0]  # car 0 takes the nearer call, car 1 the other
+    assert env.sim.board_s == [27020.0, 27010.0]
 
 
 @pytest.mark.parametrize("config", ["office_4car", "crites_barto", "up_peak"])
