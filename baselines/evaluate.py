@@ -37,6 +37,7 @@ TABLE = (
     ("sum_total_s", "sum total s"),
     ("mean_wait_s", "mean wait s"),
     ("p95_wait_s", "p95 wait s"),
+    ("max_wait_s", "max wait s"),
     ("pct_wait_over_60s", "% wait>60s"),
 )
 #: Metrics that scale with 1/n in the base-line/n row: the times.

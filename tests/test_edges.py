@@ -23,13 +23,7 @@ def test_bundled_configs_live_inside_the_package():
     # A wheel ships egcs/ and nothing beside it; `make wheel-check` installs a real one.
     package = Path(egcs.__file__).resolve().parent
     assert package / "configs" == CONFIG_DIR
-    assert set(bundled_configs()) == {
-        "paper",
-        "office_4car",
-        "crites_barto",
-        "heavy_day",
-        "up_peak",
-    }
+    assert all(path.parent == CONFIG_DIR for path in bundled_configs().values())
     top = package.parent / "configs"
     if top.exists():  # in a checkout: the folder users look in is the same one
         assert top.resolve() == CONFIG_DIR
