@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import pytest
 
 from egcs.config import Config, load_config
+from egcs.metrics import records
 from egcs.sim import Simulator
 from egcs.traffic import Passengers
 
@@ -52,3 +54,37 @@ def scripted(plan: list[tuple[float, int]]) -> Callable[[Simulator, int], int]:
 @pytest.fixture
 def paper() -> Config:
     return load_config("paper")
+
+
+def recount(sim, metrics: dict) -> dict[str, float]:
+    """Check every passenger's record against the metrics; return the person-seconds of
+    waiting, of being inside, and the squared waits, integrated from the records."""
+    end, start = metrics["sim_end_s"], sim.config.traffic.start_s
+    fates = {"delivered": 0, "abandoned": 0, "waiting": 0, "riding": 0, "not_arrived": 0}
+    inside = waiting = squared = total = 0.0
+    for r in records(sim):
+        fates[r["status"]] += 1
+        t = r["time_s"]
+        assert t >= start
+        if r["status"] == "not_arrived":
+            assert t >= end and math.isnan(r["board_s"])
+            continue
+        assert t <= end
+        left = {"delivered": r["alight_s"], "abandoned": t + r["wait_s"]}.get(r["status"], end)
+        boarded = r["board_s"] if r["status"] in ("delivered", "riding") else left
+        assert t <= boarded <= left <= end
+        if r["status"] == "delivered":
+            assert r["total_s"] == r["alight_s"] - t
+            total += r["total_s"]
+        if r["status"] == "abandoned":
+            assert r["wait_s"] == sim.patience_s and r["car"] == ""
+        inside += left - t
+        waiting += boarded - t
+        squared += (boarded - t) ** 2
+    assert fates["delivered"] == metrics["delivered"]
+    assert fates["abandoned"] == metrics["abandoned"]
+    undelivered = fates["waiting"] + fates["riding"] + fates["not_arrived"]
+    assert undelivered == metrics["undelivered"]
+    assert sum(fates.values()) == metrics["passengers"] == len(sim.passengers)
+    assert total == pytest.approx(metrics["sum_total_s"], rel=1e-9, abs=1e-9)
+    return {"system": inside, "waiting": waiting, "squared_waiting": squared}

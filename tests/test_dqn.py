@@ -137,9 +137,8 @@ def test_train_writes_a_checkpoint_that_evaluate_loads(tmp_path, capsys, algo):
     results = json.loads(capsys.readouterr().out)
     metrics = results["policies"][f"dqn:{out}"]["per_seed"]
     assert len(metrics) == 2
-    assert all(
-        m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"] for m in metrics
-    )
+    naive = results["policies"]["naive"]["per_seed"]
+    assert [m["passengers"] for m in metrics] == [m["passengers"] for m in naive]  # same days
 
 
 def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import recount
 
 import egcs
 from baselines import make_policy, run_episode
@@ -70,7 +71,8 @@ def test_the_same_day_cut_to_a_window_by_reset_options():
         assert not any(terms.values())  # a window never terminates: more would come
     assert all(truncs.values()) and infos["car_0"]["time_s"] == 36000.0
     m = env.metrics()
-    assert m["passengers"] == len(window) == m["delivered"] + m["undelivered"]
+    assert m["passengers"] == len(window)
+    recount(env.unwrapped.sim, m)
     assert m["episode_return"] == pytest.approx(-m["system_person_s"], rel=1e-12)
     _, infos = env.reset(seed=3, options={"start_s": 50000})
     assert infos["car_0"]["time_s"] == 50000.0 and env.end_s == 86400.0

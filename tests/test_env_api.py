@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 import pytest
+from conftest import recount
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
@@ -178,7 +179,7 @@ def test_truncation_at_end_s_and_max_cycles_keep_all_cars_to_the_end():
     assert all(truncs.values()) and not any(terms.values())
     assert infos["car_0"]["time_s"] == 33000.0
     m = env.metrics()
-    assert m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"]
+    recount(env.sim, m)
     assert m["undelivered"] > 0
 
     short = egcs.parallel_env("paper", max_cycles=5)

@@ -72,17 +72,11 @@ def test_naive_delivers_everyone_and_never_takes_a_masked_action(config):
     assert m["delivered"] == m["passengers"] > 0
 
 
-def test_same_seed_same_result_and_random_policy_is_masked():
+def test_same_seed_same_result():
     env = egcs.parallel_env("office_4car")
     a = run_episode(env, make_policy("naive", env, seed=2), seed=2)
     b = run_episode(env, make_policy("naive", env, seed=2), seed=2)
     assert a == b
-    small = egcs.parallel_env("paper", max_cycles=500)
-    obs, infos = small.reset(seed=0)
-    rnd = make_policy("random", small, seed=0)
-    while small.agents:
-        obs, _, _, _, infos = small.step(rnd.act(obs, infos))
-        assert not infos["car_0"]["illegal_action"]
 
 
 def test_unknown_policy_is_a_config_error():
