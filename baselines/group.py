@@ -197,21 +197,24 @@ class GroupDispatcher:
                 return open_for(_OPPOSITE[sense])  # turn round here
             return Action.IDLE
 
-        sense = car.direction
-        if not car.persons:  # an empty car at rest takes the calls at its own floor first
-            order = (sense, _OPPOSITE[sense]) if sense else (Direction.UP, Direction.DOWN)
-            for d in order:
-                if Stop(here, d) in mine:
-                    return open_for(d)
+        sense, empty = car.direction, not car.persons
+        # An empty car at rest takes a call at its own floor before setting off: any, if
+        # it had no direction, else one its way (the other waits for the sweep back).
+        for d in (sense,) if sense else (Direction.UP, Direction.DOWN):
+            if empty and Stop(here, d) in mine:
+                return open_for(d)
         if sense == Direction.NONE:
             if not floors:
                 return Action.IDLE
             nearest = min(floors, key=lambda f: (abs(f - here), f))
             sense = Direction.UP if nearest > here else Direction.DOWN
+        back = _OPPOSITE[sense]
         if ahead(sense):
             return _MOVE[sense]
-        if ahead(_OPPOSITE[sense]):
-            return _MOVE[_OPPOSITE[sense]]
+        if empty and Stop(here, back) in mine:
+            return open_for(back)  # nothing left its way: turn round here
+        if ahead(back):
+            return _MOVE[back]
         return Action.IDLE
 
     def stops(self, car: CarView, extra: set[Stop]) -> list[Stop]:
