@@ -252,3 +252,14 @@ def test_a_policy_that_strands_people_beats_nothing_and_no_seed_is_dropped():
     summary = summarise([_metrics(10.0), _metrics(math.nan)])
     assert math.isnan(summary["mean"]["mean_total_s"])  # not 10.0: seed 2 counts too
     assert summary["mean"]["undelivered"] == 0.0
+
+
+@pytest.mark.parametrize("policy", ["collective", "eta"])
+def test_an_empty_car_keeps_its_sweep_before_a_call_behind_it(policy):
+    # The rider 1 -> 3 alights at T0 + 25; at T0 + 20 calls came at 3 (down) and 6 (up).
+    # The empty car, going up, carries on to 6 and takes the down call on its way back.
+    t0 = 27100.0
+    rows = [(t0, 1, 3, 80.0), (t0 + 20, 3, 1, 80.0), (t0 + 20, 6, 8, 80.0)]
+    waits, sim = _served_waits(policy, rows)
+    assert sim.board_s[2] == t0 + 40 + 15  # door cycle at 3 ends at T0 + 40, 3 floors up
+    assert sim.board_s[1] > sim.board_s[2]
