@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -194,7 +193,7 @@ class ElevatorEnv(ParallelEnv):
         else:
             start = non_negative("options.start_s", start)
         end = self.config.env.end_s if end is None else non_negative("options.end_s", end)
-        if not math.isfinite(end) or end <= start:
+        if end <= start:
             raise fail("options.end_s", f"must be a finite time after start_s = {start:g}", end)
         return start, end
 
