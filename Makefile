@@ -21,7 +21,7 @@ test: install
 # What users get: build the wheel, install it (not editable) into a fresh venv, and run
 # the command from a folder outside the checkout, so bundled configs must ship inside it.
 wheel-check: install
-	@set -e; tmp=$$(mktemp -d); trap 'rm -rf "$$tmp" build' EXIT; \
+	@set -e; rm -rf build; tmp=$$(mktemp -d); trap 'rm -rf "$$tmp" "$(CURDIR)/build"' EXIT; \
 	$(BIN)/python -m pip wheel --quiet --disable-pip-version-check --no-deps -w "$$tmp" . ; \
 	$(PYTHON) -m venv "$$tmp/venv"; \
 	"$$tmp/venv/bin/python" -m pip install --quiet --disable-pip-version-check \

@@ -25,10 +25,19 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from egcs.sim import NOMINAL_PASSENGER_KG, Action, BuildingView, CarView, Direction, Phase
+from egcs.masks import obey
+from egcs.sim import (
+    MOVE,
+    NOMINAL_PASSENGER_KG,
+    OPEN,
+    Action,
+    BuildingView,
+    CarView,
+    Direction,
+    Phase,
+    served,
+)
 
-_OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
-_MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
 _OPPOSITE = {Direction.UP: Direction.DOWN, Direction.DOWN: Direction.UP}
 #: Passengers assumed to board or alight at each planned stop, for dwell estimates.
 MOVERS_PER_STOP = 1.0
@@ -94,6 +103,8 @@ class GroupDispatcher:
         self.left_behind: dict[Stop, int] = {}
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
+        """Every car's action; with observations, kept within their masks (a trainer's
+        guide may pass none)."""
         building = self.env.building
         agents = self.env.possible_agents
         if not any(building.deciding(i) for i in range(len(agents))):
@@ -103,7 +114,9 @@ class GroupDispatcher:
             self.watch_departures(building, cars)
         self.assigned = self.assign(building, cars)
         return {
-            agent: int(self.steer(building, car)) if car.deciding else int(Action.IDLE)
+            agent: obey(self.steer(building, car), obs.get(agent, {}).get("action_mask"))
+            if car.deciding
+            else int(Action.IDLE)
             for agent, car in zip(agents, cars, strict=True)
         }
 
@@ -181,18 +194,14 @@ class GroupDispatcher:
             )
 
         def open_for(d: Direction) -> Action:
-            if here == building.floors:
-                return Action.OPEN_DOWN
-            if here == 1:
-                return Action.OPEN_UP
-            return _OPEN[d]
+            return OPEN[served(here, building.floors, d)]
 
         if car.phase == Phase.MOVING:
             sense = car.motion
             if here in car.calls or self._serves(building, car, mine, sense):
                 return open_for(sense)
             if ahead(sense):
-                return _MOVE[sense]
+                return MOVE[sense]
             if self._serves(building, car, mine, _OPPOSITE[sense]):
                 return open_for(_OPPOSITE[sense])  # turn round here
             return Action.IDLE
@@ -210,11 +219,11 @@ class GroupDispatcher:
             sense = Direction.UP if nearest > here else Direction.DOWN
         back = _OPPOSITE[sense]
         if ahead(sense):
-            return _MOVE[sense]
+            return MOVE[sense]
         if empty and Stop(here, back) in mine:
             return open_for(back)  # nothing left its way: turn round here
         if ahead(back):
-            return _MOVE[back]
+            return MOVE[back]
         return Action.IDLE
 
     def stops(self, car: CarView, extra: set[Stop]) -> list[Stop]:

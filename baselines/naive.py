@@ -17,10 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from egcs.sim import Action, BuildingView, CarView, Direction, Phase
-
-_OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
-_MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+from egcs.masks import obey
+from egcs.sim import MOVE, OPEN, Action, BuildingView, CarView, Direction, Phase, served
 
 
 class NaivePolicy:
@@ -37,11 +35,16 @@ class NaivePolicy:
         self.claims: dict[int, int] = {}  # empty car -> the floor it heads for
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
+        """Every car's action; with observations, kept within their masks (a trainer's
+        guide may pass none)."""
         building = self.env.building
         actions = {}
         for i, agent in enumerate(self.env.possible_agents):
-            deciding = building.deciding(i)
-            actions[agent] = int(self.decide(building, building.car(i))) if deciding else 0
+            if building.deciding(i):
+                action = self.decide(building, building.car(i))
+                actions[agent] = obey(action, obs.get(agent, {}).get("action_mask"))
+            else:
+                actions[agent] = int(Action.IDLE)
         return actions
 
     def decide(self, building: BuildingView, car: CarView) -> Action:
@@ -58,11 +61,11 @@ class NaivePolicy:
         self.claims[car.index] = target
         if target == car.floor:
             lit = [d for d in (Direction.UP, Direction.DOWN) if building.hall_call(target, d)]
-            return _OPEN[lit[int(self.rng.integers(len(lit)))] if len(lit) > 1 else lit[0]]
+            return OPEN[lit[int(self.rng.integers(len(lit)))] if len(lit) > 1 else lit[0]]
         heading = Direction.UP if target > car.floor else Direction.DOWN
         if car.phase == Phase.MOVING and car.motion != heading:
             return Action.IDLE  # stop at the next floor, then turn round
-        return _MOVE[heading]
+        return MOVE[heading]
 
     def _nearest_call(self, building: BuildingView, car: CarView) -> int | None:
         """The nearest floor with a lit hall button that no other empty car has claimed;
@@ -92,9 +95,5 @@ class NaivePolicy:
             wants_off = floor in car.calls
             pick_up = building.hall_call(floor, sense) and building.has_room(car.index)
             if wants_off or pick_up:
-                if floor == building.floors:
-                    return Action.OPEN_DOWN
-                if floor == 1:
-                    return Action.OPEN_UP
-                return _OPEN[sense]
-        return _MOVE[sense]
+                return OPEN[served(floor, building.floors, sense)]
+        return MOVE[sense]

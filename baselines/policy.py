@@ -7,7 +7,6 @@ from typing import Any, Protocol
 import numpy as np
 
 from egcs.config import Config, ConfigError
-from egcs.sim import Action
 
 Observations = dict[str, dict[str, np.ndarray]]
 Infos = dict[str, dict[str, Any]]
@@ -23,7 +22,7 @@ class Policy(Protocol):
 
 
 class RandomPolicy:
-    """Uniform over each car's legal actions (the action mask); IDLE for busy cars."""
+    """Uniform over the actions each car's mask allows (IDLE alone for a busy car)."""
 
     def __init__(self, env: Any, seed: int | None = 0) -> None:
         self.seed = seed
@@ -35,8 +34,8 @@ class RandomPolicy:
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
         actions = {}
         for agent, o in obs.items():
-            legal = np.flatnonzero(o["action_mask"])
-            actions[agent] = int(self.rng.choice(legal)) if len(legal) > 1 else int(Action.IDLE)
+            allowed = np.flatnonzero(o["action_mask"])
+            actions[agent] = int(self.rng.choice(allowed)) if len(allowed) > 1 else int(allowed[0])
         return actions
 
 

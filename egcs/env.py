@@ -16,7 +16,7 @@ from egcs.masks import MASKS
 from egcs.metrics import summary
 from egcs.observations import OBSERVATIONS, GlobalState
 from egcs.rewards import REWARDS, CostFunction
-from egcs.sim import Action, BuildingView, Simulator
+from egcs.sim import Action, BuildingView, Simulator, integer
 from egcs.traffic import Passengers, as_passengers, generate
 
 N_ACTIONS = len(Action)
@@ -164,8 +164,7 @@ class ElevatorEnv(ParallelEnv):
         else:
             stream = generate(self.config, self._rng)
         self.windowed = options.get("start_s") is not None or options.get("end_s") is not None
-        if self.windowed:
-            stream = stream.window(start_s, end_s)
+        stream = stream.window(start_s, end_s)  # nobody arrives outside the episode
         self.end_s = end_s
         self.sim = Simulator(
             self.config,
@@ -250,14 +249,12 @@ class ElevatorEnv(ParallelEnv):
             i = self._index.get(agent)
             if i is None:
                 raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
-            integer = isinstance(action, (int, np.integer)) and not isinstance(action, bool)
-            if isinstance(action, np.ndarray) and action.shape == ():
-                integer = np.issubdtype(action.dtype, np.integer)
-            if not integer or not 0 <= action < N_ACTIONS:
+            value = integer(action)
+            if not 0 <= value < N_ACTIONS:
                 raise ValueError(
                     f"actions[{agent!r}]: must be an integer in 0..{N_ACTIONS - 1} (got {action!r})"
                 )
-            chosen[i] = int(action)
+            chosen[i] = value
         return chosen
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:

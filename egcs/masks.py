@@ -9,11 +9,11 @@ spends its learning on real choices:
 - no reversing or idling with riders aboard: a loaded car at rest sets off towards its
   riders (on in its direction while a rider's floor lies ahead); a loaded moving car
   carries on or stops to pick up its way;
-- no stopping where nobody boards or alights: a car opens only for a rider's floor or a
-  lit hall call in that call's direction, and a loaded car only while it has room for one
-  more nominal passenger.
-  An empty moving car may still stop with its doors shut when no hall call waits ahead of
-  it: it has nothing left in that direction and must be able to turn round or park.
+- no stopping where nobody boards or alights: a moving car stops only by opening, for a
+  rider's floor or a lit hall call in that call's direction (a loaded car only while it
+  has room for one more nominal passenger); a car at rest opens only for those too. An
+  empty car therefore turns round or parks only where it serves a call or at the end of
+  the shaft (where nothing else is allowed, the building's own mask applies).
 
 Masks read only what a car and the group know: the car's own state and riders' floors,
 and which hall buttons are lit.
@@ -21,10 +21,9 @@ and which hall buttons are lit.
 
 from __future__ import annotations
 
-from egcs.sim import Action, Direction, Phase, Simulator
+from collections.abc import Sequence
 
-_OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
-_MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+from egcs.sim import MOVE, OPEN, Action, Direction, Phase, Simulator, served
 
 Mask = tuple[bool, bool, bool, bool, bool]
 
@@ -44,33 +43,23 @@ def constrained_mask(sim: Simulator, index: int) -> Mask:
     here, calls, queues = car.floor, car.calls, sim.queues
     allowed = [False] * len(Action)
     if calls[here]:  # a rider wants off here: stop and open, serving our way
-        allowed[_OPEN[_served(sim, here, car.motion or car.direction)]] = True
+        allowed[OPEN[served(here, sim.floors, car.motion or car.direction)]] = True
     elif car.riders:
         if car.phase == Phase.MOVING:
-            allowed[_MOVE[car.motion]] = True
-            allowed[_OPEN[car.motion]] = bool(queues[car.motion][here]) and sim.has_room(index)
+            allowed[MOVE[car.motion]] = True
+            allowed[OPEN[car.motion]] = bool(queues[car.motion][here]) and sim.has_room(index)
         else:
-            allowed[_MOVE[_towards_riders(car.floor, car.direction, calls)]] = True
+            allowed[MOVE[_towards_riders(car.floor, car.direction, calls)]] = True
     else:
         # an empty car takes anyone: every passenger fits in it (car.capacity_kg)
         allowed[Action.OPEN_UP] = bool(queues[Direction.UP][here])
         allowed[Action.OPEN_DOWN] = bool(queues[Direction.DOWN][here])
         if car.phase == Phase.MOVING:
-            allowed[_MOVE[car.motion]] = True
-            allowed[Action.IDLE] = not _call_ahead(sim, here, car.motion)
+            allowed[MOVE[car.motion]] = True
         else:
             allowed[Action.IDLE] = allowed[Action.UP] = allowed[Action.DOWN] = True
     mask = tuple(a and b for a, b in zip(allowed, legal, strict=True))
     return mask if any(mask) else legal
-
-
-def _served(sim: Simulator, floor: int, sense: Direction) -> Direction:
-    """The direction a stop at ``floor`` serves when the car travels ``sense``."""
-    if floor == sim.floors:
-        return Direction.DOWN
-    if floor == 1:
-        return Direction.UP
-    return sense if sense != Direction.NONE else Direction.UP
 
 
 def _towards_riders(floor: int, direction: Direction, calls: list[int]) -> Direction:
@@ -87,11 +76,17 @@ def _towards_riders(floor: int, direction: Direction, calls: list[int]) -> Direc
     return Direction.UP if above else Direction.DOWN
 
 
-def _call_ahead(sim: Simulator, floor: int, sense: Direction) -> bool:
-    """Whether a hall button is lit beyond ``floor`` in direction ``sense``."""
-    ahead = range(floor + 1, sim.floors + 1) if sense == Direction.UP else range(1, floor)
-    up, down = sim.queues[Direction.UP], sim.queues[Direction.DOWN]
-    return any(up[f] or down[f] for f in ahead)
-
-
 MASKS = {"legal": legal_mask, "constrained": constrained_mask}
+
+
+#: The allowed action a dispatcher takes when the mask refuses its choice, in order.
+FALLBACK = (Action.UP, Action.DOWN, Action.OPEN_UP, Action.OPEN_DOWN, Action.IDLE)
+
+
+def obey(action: int, mask: Sequence[int] | None) -> int:
+    """``action`` if ``mask`` allows it (or there is no mask), else the first allowed
+    action of :data:`FALLBACK`: a rule-based dispatcher on a ``constrained`` env moves on
+    where the constraints refuse its IDLE or its stop."""
+    if mask is None or mask[action]:
+        return int(action)
+    return int(next(a for a in FALLBACK if mask[a]))

@@ -42,7 +42,7 @@ import numpy as np
 from gymnasium import spaces
 
 from egcs.config import Config
-from egcs.sim import NOMINAL_PASSENGER_KG, Direction, Phase, Simulator
+from egcs.sim import NOMINAL_PASSENGER_KG, Direction, Phase, Simulator, call_age_s
 
 #: Hall-call ages are divided by this and capped at 1 (seconds).
 AGE_SCALE_S = 300.0
@@ -56,22 +56,13 @@ def hall_buttons(sim: Simulator) -> list[float]:
 
 
 def hall_ages(sim: Simulator) -> list[float]:
-    """How long each hall call has waited, up then down, / AGE_SCALE_S and capped at 1:
-    the oldest waiter's wait under ``hall_sensing: counts``, else the time since the
-    button was registered (see :func:`egcs.sim.call_age_s`)."""
-    t, queues = sim.time, sim.queues
-    counts = sim.config.env.hall_sensing == "counts"
-    ages = []
-    for d in (Direction.UP, Direction.DOWN):
-        since = sim.call_s[d]
-        for f in range(1, sim.floors + 1):
-            q = queues[d][f]
-            if q:
-                start = sim.arrival_s[q[0]] if counts else since[f]
-                ages.append(min((t - start) / AGE_SCALE_S, 1.0))
-            else:
-                ages.append(0.0)
-    return ages
+    """How long each hall call has waited, up then down, / AGE_SCALE_S and capped at 1, as
+    ``env.hall_sensing`` lets the group know it (:func:`egcs.sim.call_age_s`)."""
+    return [
+        min(call_age_s(sim, f, d) / AGE_SCALE_S, 1.0)
+        for d in (Direction.UP, Direction.DOWN)
+        for f in range(1, sim.floors + 1)
+    ]
 
 
 def hall_counts(sim: Simulator, car_load: float) -> list[float]:

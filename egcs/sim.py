@@ -64,6 +64,21 @@ class Status(IntEnum):
     ABANDONED = 4
 
 
+#: The action that opens serving a direction, and the one that moves in it.
+OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
+MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+
+
+def served(floor: int, floors: int, sense: Direction) -> Direction:
+    """The direction a stop at ``floor`` serves for a car going ``sense``: a stop at the top
+    floor serves down, at the bottom up (DESIGN.md §2); elsewhere ``sense`` (up if none)."""
+    if floor == floors:
+        return Direction.DOWN
+    if floor == 1:
+        return Direction.UP
+    return sense if sense != Direction.NONE else Direction.UP
+
+
 _ARRIVAL, _CAR, _PATIENCE = 0, 1, 2
 _SIGN = (0, 1, -1)  # floor step per Direction
 #: ISO 8100-1's design mass of one passenger (kg): what a dispatcher assumes of someone
@@ -150,9 +165,11 @@ class Simulator:
         self.capacity_kg = c.capacity_kg
         self.capacity_persons = c.capacity_persons if c.capacity_persons is not None else 1 << 30
         self.idle_max_s = config.env.idle_max_s
+        # idle cars wake at every arrival, or (hall_sensing: buttons) at those they can see
+        self._wake_on_every_arrival = config.env.hall_sensing == "counts"
         self.patience_s = config.traffic.patience_s
         self.time = float(config.traffic.start_s if start_s is None else start_s)
-        passengers.check(config, start_s=self.time, end_s=math.inf)
+        passengers.check(config, start_s=self.time)
         self.cars = [Car(i, f, self.floors) for i, f in enumerate(config.start_floors)]
         self.trace: list[tuple[float, int, int, str, int]] | None = [] if trace else None
 
@@ -252,10 +269,10 @@ class Simulator:
         """Apply ``action`` to car ``index``, which must be at a decision point and allowed
         it by :meth:`legal`; anything else raises ``ValueError``."""
         n = len(self.cars)
-        if isinstance(index, bool) or not 0 <= _integer(index) < n:
+        if not 0 <= integer(index) < n:
             raise ValueError(f"act: car must be an index in 0..{n - 1} (got {index!r})")
         car = self.cars[index]
-        if isinstance(action, bool) or not 0 <= _integer(action) < len(Action):
+        if not 0 <= integer(action) < len(Action):
             raise ValueError(f"act: action must be an integer in 0..4 (got {action!r})")
         if not car.deciding:
             raise ValueError(f"act: car {index} is not at a decision point (got {action!r})")
@@ -480,11 +497,14 @@ class Simulator:
                 break
         else:
             queue = self.queues[sense][floor]
+            seen = self._wake_on_every_arrival or not queue  # counted, or a button lights
             if not queue:
                 self.call_s[sense][floor] = self.time
             queue.append(pid)
             if self.patience_s is not None:
                 self._push(self.time + self.patience_s, _PATIENCE, pid, 0)
+            if not seen:
+                return  # joins a lit call: under buttons nothing the group sees changes
         self._wake_idle()
 
     def _abandon(self, pid: int) -> None:
@@ -524,8 +544,11 @@ def call_age_s(sim: Simulator, floor: int, direction: Direction) -> float:
     return sim.time - sim.call_s[direction][floor]
 
 
-def _integer(value: object) -> int:
-    """``value`` as an int if it is an integer (Python or NumPy), else -1."""
+def integer(value: object) -> int:
+    """``value`` as an int if it is an integer (a Python or NumPy integer, or a 0-d integer
+    array; not a bool), else -1: what ``Discrete(n).contains`` would take."""
+    if isinstance(value, bool):
+        return -1
     try:
         return operator.index(value)
     except TypeError:

@@ -106,23 +106,19 @@ class Passengers:
         config: Config,
         where: str = "passengers: row",
         start_s: float | None = None,
-        end_s: float | None = None,
         rows: Sequence[int] | None = None,
     ) -> None:
         """Reject the first row the building cannot serve: a floor out of range, start ==
-        destination, a weight no car can carry, or a time that is not finite or outside
-        ``[start_s, end_s)`` (default the config's day, ``traffic.start_s`` to
-        ``env.end_s``). The error names ``where`` and the row's number (``rows[i]``, or
-        ``i + 1``)."""
+        destination, a weight no car can carry, or a time that is not finite or comes
+        before the clock starts (``start_s``, default ``traffic.start_s``; rows at or after
+        the episode's end are cut from it, not refused). The error names ``where`` and the
+        row's number (``rows[i]``, or ``i + 1``)."""
         t0 = config.traffic.start_s if start_s is None else start_s
-        t1 = config.env.end_s if end_s is None else end_s
         floors, cap = config.building.floors, config.car.capacity_kg
         t, start, dest, w = self.time_s, self.start_floor, self.destination_floor, self.weight_kg
-        span = f"[{t0:g}, {t1:g})"
-        if start_s is None and end_s is None:
-            span = f"[traffic.start_s, env.end_s) = {span}"
+        what = "traffic.start_s" if start_s is None else "the start of the clock"
         problems = (
-            (~np.isfinite(t) | (t < t0) | (t >= t1), f"time_s must be finite and in {span}", t),
+            (~np.isfinite(t) | (t < t0), f"time_s must be finite and >= {what} = {t0:g}", t),
             ((start < 1) | (start > floors), f"start_floor must be in 1..{floors}", start),
             ((dest < 1) | (dest > floors), f"destination_floor must be in 1..{floors}", dest),
             (start == dest, "start_floor and destination_floor must differ", start),

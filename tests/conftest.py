@@ -83,8 +83,6 @@ def recount(sim, metrics: dict) -> dict[str, float]:
         squared += (boarded - t) ** 2
     assert fates["delivered"] == metrics["delivered"]
     assert fates["abandoned"] == metrics["abandoned"]
-    undelivered = fates["waiting"] + fates["riding"] + fates["not_arrived"]
-    assert undelivered == metrics["undelivered"]
     assert sum(fates.values()) == metrics["passengers"] == len(sim.passengers)
     assert total == pytest.approx(metrics["sum_total_s"], rel=1e-9, abs=1e-9)
     return {"system": inside, "waiting": waiting, "squared_waiting": squared}

@@ -7,10 +7,13 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from egcs.cli import main
+from egcs.config import load_config
 from egcs.metrics import RECORD_HEADER
+from egcs.traffic import generate, read_csv
 
 
 def egcs(*args: str) -> subprocess.CompletedProcess:
@@ -68,10 +71,20 @@ def test_set_overrides_and_render(capsys):
     assert main([*args, "--render", "ansi"]) == 0
     captured = capsys.readouterr()
     metrics = json.loads(captured.out)
-    # the day is cut at env.end_s: the few who come before 07:35 are all delivered
-    assert metrics["passengers"] == metrics["delivered"] > 0
-    assert metrics["sim_end_s"] < 27300.0 + 200
+    # the day is cut at env.end_s: exactly those who come before 07:35, all delivered
+    day = generate(load_config("paper", {"building.cars": 2}), np.random.default_rng(0))
+    assert metrics["passengers"] == int((day.time_s < 27300.0).sum()) == metrics["delivered"]
     assert "car_1" in captured.err  # frames go to stderr when stdout carries the JSON
+
+
+def test_a_csv_day_is_cut_at_the_end_like_a_window(tmp_path, capsys):
+    day = tmp_path / "day.csv"
+    assert main(["traffic", "--config", "paper", "--seed", "4", "--out", str(day)]) == 0
+    capsys.readouterr()
+    assert main(["simulate", "--passengers", str(day), "--set", "env.end_s=36000", "--json"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    whole = read_csv(day, load_config("paper"))
+    assert metrics["passengers"] == int((whole.time_s < 36000.0).sum()) < len(whole)
 
 
 def test_configs_lists_every_bundled_config(capsys):

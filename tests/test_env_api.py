@@ -210,3 +210,48 @@ def test_gymnasium_single_agent_view():
     assert "action_mask" in obs and info["deciding"] and "time_s" in info
     with pytest.raises(egcs.ConfigError, match="building.cars"):
         gymnasium.make("egcs/Elevator-v0", config="office_4car")
+
+
+def idle_day(rows, sensing: str) -> list:
+    """Every step's (time, observation) of a building whose cars only ever idle."""
+    env = egcs.parallel_env(
+        "paper",
+        overrides={"building.cars": 2, "env.observation": "group", "env.hall_sensing": sensing},
+    )
+    obs, infos = env.reset(options={"passengers": rows, "end_s": 27100.0})
+    seen = [(infos["car_0"]["time_s"], obs["car_0"]["observation"])]
+    while env.agents:
+        obs, _, _, _, infos = env.step({})
+        seen.append((infos["car_0"]["time_s"], obs["car_0"]["observation"]))
+    return seen
+
+
+def test_buttons_reveal_neither_counts_nor_arrivals_at_a_lit_call():
+    one = [(27003.0, 5, 1, 80.0)]
+    two = one + [(27004.0, 5, 1, 70.0)]  # a second waiter joins the lit call
+    a, b = idle_day(one, "buttons"), idle_day(two, "buttons")
+    assert [t for t, _ in a] == [t for t, _ in b]  # no wake-up at 27004 under buttons
+    assert all(np.array_equal(x, y) for (_, x), (_, y) in zip(a, b, strict=True))
+    counted = [t for t, _ in idle_day(two, "counts")]
+    assert 27004.0 in counted  # with counts every arrival wakes the idle cars
+    layout = egcs.parallel_env("office_4car", overrides={"env.hall_sensing": "buttons"})
+    assert not [n for n in layout.observe.layout if "count" in n]
+
+
+def test_buttons_call_age_restarts_when_a_car_leaves_people_waiting():
+    rows = [(27000.0, 1, 8, 80.0), (27000.0, 1, 8, 80.0)]  # two wait, one fits
+    ages = {}
+    for sensing in ("counts", "buttons"):
+        env = egcs.parallel_env(
+            "paper",
+            overrides={
+                "car.capacity_persons": 1,
+                "env.observation": "group",
+                "env.hall_sensing": sensing,
+            },
+        )
+        env.reset(options={"passengers": rows})
+        obs, *_ = env.step({"car_0": Action.OPEN_UP})  # boards one; doors close at 27015
+        ages[sensing] = obs["car_0"]["observation"][env.observe.layout.index("hall_up_age_1")]
+    assert ages["counts"] == np.float32(15.0 / 300.0)  # the oldest waiter's wait
+    assert ages["buttons"] == 0.0  # pressed anew as the car left

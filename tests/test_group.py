@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import recount
 
 import egcs
 from baselines import make_policy, run_episode
@@ -125,8 +126,8 @@ def test_everyone_accounted_for_and_no_masked_action(policy, config, overrides):
             obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
             assert not any(i["illegal_action"] for i in infos.values())
         m = env.metrics()
-        assert m["undelivered"] == 0
-        assert m["delivered"] + m["abandoned"] == m["passengers"] > 0
+        assert m["undelivered"] == 0 and m["passengers"] > 0
+        recount(env.sim, m)
 
 
 def test_eta_waits_less_than_naive_on_office_4car():

@@ -17,38 +17,44 @@ import egcs
 from baselines import make_policy, run_episode
 from egcs.sim import Direction, Phase, Status
 
-configs = st.fixed_dictionaries(
+buildings = st.fixed_dictionaries(
     {
         "building.floors": st.integers(2, 12),
         "building.cars": st.integers(1, 6),
         "car.capacity_persons": st.sampled_from([None, 1, 3, 8]),
         "car.capacity_kg": st.sampled_from([180.0, 200.0, 630.0, 1500.0]),  # 180: the heaviest
         "car.transfer_time_s": st.sampled_from([0.0, 1e-3, 1.0]),
-        "car.door_time_s": st.sampled_from([0.05, 1.0, 7.5]),
+        "car.door_time_s": st.sampled_from([1e-3, 0.05, 1.0, 7.5]),
         "car.turn_time_s": st.sampled_from([0.0, 2.0]),
         "car.kinematics": st.sampled_from(["constant", "trapezoid"]),
         "car.floor_time_s": st.sampled_from([0.5, 5.0]),
         "car.speed_mps": st.just(1.75),
         "car.accel_mps2": st.just(0.9),
-        "traffic.profile": st.just("uniform"),
+        "traffic.profile": st.sampled_from(["uniform", "uniform", "down_peak"]),
         "traffic.rate_per_s": st.sampled_from([0.02, 0.1, 0.3]),
         "traffic.duration_s": st.just(300.0),
         "traffic.patience_s": st.sampled_from([None, None, 45.0, 0.5]),
         "env.idle_max_s": st.sampled_from([0.5, 3.0, 10.0]),
-        "env.end_s": st.just(27000.0 + 420.0),
         "env.reward": st.sampled_from(["system", "waiting", "squared_waiting"]),
         "env.reward_scale": st.sampled_from([1.0, 0.01]),
         "env.action_mask": st.sampled_from(["legal", "constrained"]),
         "env.hall_sensing": st.sampled_from(["counts", "buttons"]),
     }
 )
-#: None, or a window (start, end) as reset options, within and around the day
-windows = st.one_of(
-    st.none(),
-    st.tuples(st.floats(27000.0, 27300.0), st.floats(30.0, 200.0)).map(
-        lambda w: {"start_s": w[0], "end_s": w[0] + w[1]}
-    ),
-)
+
+
+@st.composite
+def configs(draw) -> tuple[dict, dict | None]:
+    """A building and a day of a few minutes starting at a drawn ``traffic.start_s``, and
+    None or a window of it as reset options (either key alone, or both)."""
+    overrides = draw(buildings)
+    start = draw(st.sampled_from([27000.0, 43210.5, 0.0]))
+    length = 60.0 if overrides["car.door_time_s"] < 0.01 else 420.0  # tiny doors: short
+    overrides.update({"traffic.start_s": start, "env.end_s": start + length})
+    a = draw(st.floats(start, start + length / 2))
+    b = draw(st.floats(a + 10.0, a + length / 2))
+    window = draw(st.sampled_from([None, {"start_s": a, "end_s": b}, {"start_s": a}, {"end_s": b}]))
+    return overrides, window
 
 
 def check_building(sim) -> None:
@@ -72,9 +78,10 @@ def check_building(sim) -> None:
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(overrides=configs, window=windows, seed=st.integers(0, 2**16))
-def test_adversarial_policies_never_break_the_building(overrides, window, seed):
+@given(drawn=configs(), seed=st.integers(0, 2**16))
+def test_adversarial_policies_never_break_the_building(drawn, seed):
     """Random actions over all five for every car, masked or not, busy or not."""
+    overrides, window = drawn
     env = egcs.parallel_env("paper", overrides=overrides)
     obs, infos = env.reset(seed=seed, options=window)
     sim = env.unwrapped.sim

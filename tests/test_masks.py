@@ -26,7 +26,13 @@ def test_constrained_mask_removes_the_silly_choices():
     obs, *_ = env.step({"car_0": Action.UP})
     assert allowed(obs) == ["UP"]  # floor 4, empty: a call waits ahead, so no stopping
     obs, *_ = env.step({"car_0": Action.UP})
-    assert allowed(obs) == ["IDLE", "OPEN_UP", "UP"]  # floor 5: its call; nothing beyond
+    assert allowed(obs) == ["OPEN_UP", "UP"]  # floor 5: its call, or on; no stop for nothing
+    obs, *_ = env.step({"car_0": Action.UP})
+    assert allowed(obs) == ["UP"]  # floor 6, empty, nothing anywhere: it may not stop here
+    obs, *_ = env.step({"car_0": Action.UP})
+    obs, *_ = env.step({"car_0": Action.UP})
+    # the top floor: nothing is allowed by the constraints, so the building's mask applies
+    assert allowed(obs) == ["IDLE", "OPEN_DOWN"]
     legal = egcs.parallel_env("paper")
     obs, _ = legal.reset(options={"passengers": [(27000.0, 1, 3, 80.0)]})
     legal.step({"car_0": Action.OPEN_UP})

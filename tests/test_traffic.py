@@ -75,12 +75,7 @@ def test_csv_round_trip_and_csv_profile(tmp_path):
         ("27000,1,2,2000", "line 2: weight_kg must be > 0 and <= car.capacity_kg = 1500"),
         ("nan,1,2,80", "line 2: time_s must be finite"),
         ("inf,1,2,80", "line 2: time_s must be finite"),
-        (
-            "100,1,2,80",
-            "line 2: time_s must be finite and in [traffic.start_s, env.end_s) = [27000, 86400) "
-            "(got 100.0)",
-        ),
-        ("86400,1,2,80", "line 2: time_s must be finite and in [traffic.start_s, env.end_s)"),
+        ("100,1,2,80", "line 2: time_s must be finite and >= traffic.start_s = 27000 (got 100.0)"),
         ("27000,1,two,80", "line 2: fields must be numbers"),
         ("27000,1,2", "line 2: must have 4 fields"),
         ("27000,1.5,2,80", "line 2: fields must be numbers"),
