@@ -26,6 +26,7 @@ from egcs.config import Config, ConfigError, fail
 from egcs.energy import energy_by_hour
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS, json_safe
+from egcs.replay import trace, write_html
 from egcs.traffic import generate
 
 BASELINE = "naive_1car"
@@ -93,7 +94,7 @@ class Task:
 
 def run_task(task: Task) -> dict[str, Any]:
     """Play one day; return its metrics, the delivered passengers' times and, if asked,
-    the simulator's event log."""
+    the simulator's event log and its replay trace."""
     cfg, options = task.config, None
     if task.policy == BASELINE:
         options = {"passengers": generate(cfg, np.random.default_rng(task.seed))}
@@ -110,6 +111,7 @@ def run_task(task: Task) -> dict[str, Any]:
         "wait_s": [sim.board_s[p] - sim.arrival_s[p] for p in delivered],
         "total_s": [sim.alight_s[p] - sim.arrival_s[p] for p in delivered],
         "trace": sim.trace if task.keep_trace else None,
+        "replay": trace(sim, task.policy, task.seed) if task.keep_trace else None,
         "energy_by_hour_kwh": energy_by_hour(sim).tolist(),
     }
 
@@ -249,7 +251,9 @@ def write_outputs(
     out: Path,
     window: tuple[float, float] | None,
 ) -> list[Path]:
-    """``results.json``, ``results.csv`` and the PNG plots in ``out``."""
+    """``results.json``, ``results.csv``, the PNG plots and the replays of the first seed
+    in ``out``: ``replay.html`` with every policy side by side, and one
+    ``replay_<policy>.html`` each."""
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -269,7 +273,21 @@ def write_outputs(
     except ImportError as exc:
         raise fail("--out", "plots need matplotlib: pip install 'egcs[plot]'", exc.name) from None
 
-    return [out / "results.json", out / "results.csv", *plots.draw_all(results, runs, out, window)]
+    pictures = plots.draw_all(results, runs, out, window)
+    replays = write_replays(results, runs, out)
+    return [out / "results.json", out / "results.csv", *pictures, *replays]
+
+
+def write_replays(results: dict[str, Any], runs: dict[str, list[dict]], out: Path) -> list[Path]:
+    """The first seed's day as replays: all policies side by side, then one per policy."""
+    names = list(results["policies"])
+    traces = [runs[name][0]["replay"] for name in names]
+    title = f"egcs replay: {results['config']}, seed {results['seeds'][0]}"
+    written = [write_html(traces, out / "replay.html", title)]
+    for name, one in zip(names, traces, strict=True):
+        slug = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+        written.append(write_html([one], out / f"replay_{slug}.html", f"{title}, {name}"))
+    return written
 
 
 __all__ = ["ConfigError", "evaluate", "format_table", "parse_seeds", "parse_window"]

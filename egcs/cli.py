@@ -1,5 +1,5 @@
-"""The ``egcs`` command: ``simulate``, ``evaluate``, ``train``, ``traffic``, ``configs``
-and ``models``.
+"""The ``egcs`` command: ``simulate``, ``replay``, ``evaluate``, ``train``, ``traffic``,
+``configs`` and ``models``.
 
 User mistakes print one line, ``error: <where>: <what> (got <value>)``, and exit 2.
 Heavy modules are imported only by the commands that need them.
@@ -56,24 +56,35 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
+def _play(
+    name: str,
+    args: argparse.Namespace,
+    options: dict[str, Any] | None,
+    render: str | None = None,
+    trace: bool = False,
+) -> tuple[Any, dict[str, Any]]:
+    """Play one day of ``args.config`` (with ``--set``) under policy ``name`` from seed
+    ``args.seed`` with reset ``options``, printing a picture at every step if ``render``;
+    return the env and the metrics."""
     import egcs
     from baselines import make_policy, run_episode
     from baselines.policy import check_policy_name, config_for
 
-    check_policy_name(args.policy)
-    cfg = config_for(args.policy, load_config(args.config, _overrides(args.set)))
-    env = egcs.parallel_env(cfg, render_mode=args.render)
-    policy = make_policy(args.policy, env, seed=args.seed)
-    options = {"passengers": args.passengers} if args.passengers else None
-    frames = sys.stderr if args.json else sys.stdout
+    check_policy_name(name)
+    cfg = config_for(name, load_config(args.config, _overrides(args.set)))
+    env = egcs.parallel_env(cfg, render_mode=render, trace=trace)
+    policy = make_policy(name, env, seed=args.seed)
+    frames = sys.stderr if getattr(args, "json", False) else sys.stdout
 
     def show(e: Any) -> None:
         print(e.render(), end="\n\n", file=frames)
 
-    metrics = run_episode(
-        env, policy, seed=args.seed, options=options, on_step=show if args.render else None
-    )
+    return env, run_episode(env, policy, args.seed, options, show if render else None)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    options = {"passengers": args.passengers} if args.passengers else None
+    env, metrics = _play(args.policy, args, options, render=args.render)
     if args.records:
         from egcs.metrics import write_records
 
@@ -93,6 +104,32 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             f"{cfg.n_cars} car{'s' * (cfg.n_cars > 1)}), policy {args.policy}, seed {args.seed}"
         )
         print(format_metrics(metrics))
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from baselines.evaluate import parse_window
+    from egcs.replay import trace, write_html
+
+    names = [p.strip() for p in args.policy.split(",") if p.strip()]
+    if not names:
+        raise ConfigError(f"--policy: name at least one policy (got {args.policy!r})")
+    options: dict[str, Any] = {}
+    title = f"egcs replay: {args.config}, seed {args.seed}"
+    if args.window:
+        options["start_s"], options["end_s"] = parse_window(args.window)
+        title += f", {args.window}"
+    if args.passengers:
+        options["passengers"] = args.passengers
+    traces = []
+    for name in names:
+        env, _ = _play(name, args, options or None, trace=True)
+        traces.append(trace(env.sim, name, args.seed))
+    try:
+        path = write_html(traces, args.out, title)
+    except OSError as exc:
+        raise ConfigError(f"--out: cannot write file: {exc.strerror} (got {args.out!r})") from None
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): {', '.join(names)}")
     return 0
 
 
@@ -213,6 +250,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--records", help="write one row per passenger to this CSV file")
     p.add_argument("--render", choices=["ansi"], help="print a text picture at every step")
     p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("replay", help="write an HTML page that animates a day (side by side)")
+    config_args(p)
+    p.add_argument("--policy", default="naive", help="a policy, or several comma-separated")
+    p.add_argument("--out", required=True, help="HTML file to write")
+    p.add_argument("--window", help="replay only this window of the day, e.g. 08:30-09:30")
+    p.add_argument("--passengers", help="replay this CSV stream instead of drawing one")
+    p.set_defaults(run=cmd_replay)
 
     p = sub.add_parser("evaluate", help="compare policies on the same days, with base-line/n")
     config_args(p)

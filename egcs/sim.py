@@ -147,9 +147,12 @@ class Simulator:
             delivered or has abandoned (an episode that terminates). ``False`` keeps the
             building running until the clock reaches ``until`` (a window of the day,
             which ends by truncation).
-        trace: keep a log of ``(time_s, car, floor, what, who)`` for plots and debugging:
-            ``what`` is ``depart`` (leaves rest), ``pass`` (a decision point), ``stop``,
-            ``alight`` or ``board`` (``who`` is the passenger; 0 otherwise).
+        trace: keep a log of ``(time_s, car, floor, what, who)`` for plots, replays and
+            debugging: ``what`` is ``depart`` (told to leave rest; ``who`` is the
+            :class:`Direction`), ``pass`` (a decision point), ``stop`` (at rest),
+            ``open`` (a door cycle begins; ``who`` is the direction it serves), ``close``
+            (it ends), ``alight`` or ``board`` (``who`` is the passenger); ``who`` is 0
+            otherwise.
     """
 
     def __init__(
@@ -350,7 +353,7 @@ class Simulator:
             car.run_start_s = self.time + turn
             car.run_from = car.floor
             car.run_floors = 0
-            self._log(car, "depart", 0)
+            self._log(car, "depart", sense)
             self._continue(car)
 
     def _act_moving(self, car: Car, action: int) -> None:
@@ -404,6 +407,7 @@ class Simulator:
         car.phase = Phase.DOORS
         car.doors_since_s = t
         car.direction = served
+        self._log(car, "open", served)
         moved = 0
         if car.calls[floor]:
             staying = []
@@ -571,6 +575,7 @@ class Simulator:
             self._come_to_rest(car)
         else:  # a door cycle ended, or an idle car's wait ran out
             if phase == Phase.DOORS:
+                self._log(car, "close", 0)
                 self._charge(car, self.energy.door_w * (self.time - car.doors_since_s))
                 if self.queues[car.direction][car.floor]:  # left waiting: pressed anew
                     self.call_s[car.direction][car.floor] = self.time
