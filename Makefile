@@ -31,6 +31,8 @@ wheel-check: install
 		-c constraints.txt "$$tmp"/egcs-*.whl; \
 	cd "$$tmp" && "$$tmp/venv/bin/egcs" configs && \
 	"$$tmp/venv/bin/egcs" simulate --config paper --policy naive --seed 0 --json > day.json && \
+	"$$tmp/venv/bin/egcs" replay --config paper --policy naive --window 08:30-09:00 --out day.html && \
+	grep -q 'EgcsFrames' day.html && grep -q 'egcs-replay/1' day.html && \
 	"$$tmp/venv/bin/python" -c "import json; m = json.load(open('day.json')); \
 	assert m['delivered'] == m['passengers'] > 0, m; print('wheel-check: simulate delivered', m['delivered'])" && \
 	"$$tmp/venv/bin/python" -c "from baselines.policy import shipped_models as s; \

@@ -9,7 +9,7 @@ import pytest
 
 from egcs.config import Config, load_config
 from egcs.metrics import records
-from egcs.sim import Simulator
+from egcs.sim import Direction, Phase, Simulator, Status
 from egcs.traffic import Passengers
 
 T0 = 27100.0  # a passenger arrival instant away from the idle wake-up grid
@@ -86,3 +86,54 @@ def recount(sim, metrics: dict) -> dict[str, float]:
     assert sum(fates.values()) == metrics["passengers"] == len(sim.passengers)
     assert total == pytest.approx(metrics["sum_total_s"], rel=1e-9, abs=1e-9)
     return {"system": inside, "waiting": waiting, "squared_waiting": squared}
+
+
+def drive_sampling(
+    sim: Simulator, choose: Callable[[Simulator, int], int], times: list[float]
+) -> list[dict]:
+    """Run ``sim`` to ``env.end_s`` (or until everyone is done), asking ``choose(sim,
+    car)`` at every decision point and stopping at each of ``times`` (sorted seconds of the
+    day) for a :func:`snapshot` of the state after every event and decision at that
+    instant."""
+    states = []
+    for t in times:
+        while sim.time < t and not sim.done:
+            for i in sim.deciding:
+                sim.act(i, choose(sim, i))
+            sim.advance(t)
+        for i in sim.deciding:
+            sim.act(i, choose(sim, i))
+        states.append(snapshot(sim))
+    end = sim.config.env.end_s
+    while sim.time < end and not sim.done:
+        for i in sim.deciding:
+            sim.act(i, choose(sim, i))
+        sim.advance(end)
+    return states
+
+
+_STATE = {Phase.STOPPED: "rest", Phase.MOVING: "moving", Phase.BRAKING: "moving"}
+
+
+def snapshot(sim: Simulator) -> dict:
+    """The building as a replay frame describes it (egcs/web/replay.js ``frameAt``)."""
+    waits: dict[str, list[list[float]]] = {"up": [], "down": []}
+    for side, d in (("up", Direction.UP), ("down", Direction.DOWN)):
+        waits[side] = [[sim.time - sim.arrival_s[p] for p in q] for q in sim.queues[d]]
+        waits[side][0] = []
+    return {
+        "t": sim.time,
+        "cars": [
+            {
+                "position": sim.position(i),
+                "state": _STATE.get(car.phase, "doors"),
+                "riders": len(car.riders),
+                "load_kg": car.load_kg,
+            }
+            for i, car in enumerate(sim.cars)
+        ],
+        "waits": waits,
+        "delivered": sim.status.count(Status.DELIVERED),
+        "abandoned": sim.status.count(Status.ABANDONED),
+        "energy_kwh": sim.energy_kwh(),
+    }
