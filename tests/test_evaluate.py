@@ -45,6 +45,19 @@ def test_end_to_end_outputs_agree(tmp_path, capsys):
         png = out / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
+    # the first seed's day as replays: side by side, and one per policy
+    def replayed(name: str) -> list[dict]:
+        text = (out / name).read_text()
+        days = json.loads(text.split('id="egcs-traces">')[1].split("</script>")[0])
+        assert all(d["seed"] == 0 for d in days)
+        return days
+
+    assert [d["label"] for d in replayed("replay.html")] == ["naive", "eta"]
+    assert [d["label"] for d in replayed("replay_eta.html")] == ["eta"]
+    alight_s = replayed("replay_naive.html")[0]["passengers"]["alight_s"]
+    delivered = sum(a is not None for a in alight_s)
+    assert delivered == results["policies"]["naive"]["per_seed"][0]["delivered"]
+
     # the JSON printed by --json is the same object (runs are deterministic)
     assert main([*args[:-2], "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == results
