@@ -109,11 +109,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from baselines.evaluate import parse_window
+    from baselines.policy import check_policy_name
     from egcs.replay import trace, write_html
 
     names = [p.strip() for p in args.policy.split(",") if p.strip()]
     if not names:
         raise ConfigError(f"--policy: name at least one policy (got {args.policy!r})")
+    for name in names:  # every name before any day is played
+        check_policy_name(name)
     options: dict[str, Any] = {}
     title = f"egcs replay: {args.config}, seed {args.seed}"
     if args.window:

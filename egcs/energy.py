@@ -20,7 +20,6 @@ This module does not import PettingZoo; the simulator owns one :class:`EnergyMod
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -67,26 +66,6 @@ class EnergyModel:
     def phase_j(self, load_kg: float, sense: int, accel: float, metres: float) -> float:
         """Energy drawn (positive) or returned (negative) by one phase of a run."""
         return self.per_metre_j(load_kg, sense, accel) * metres
-
-    def segments(
-        self, start_s: float, floors: int | None
-    ) -> list[tuple[float, float, float, float]]:
-        """The phases of a run that leaves rest at ``start_s``, as ``(from_s, to_s,
-        accel, speed at from_s)``: for a run of ``floors`` once it brakes, ``None`` while
-        it may still go on (its last phase then open-ended)."""
-        if self.accel is None:
-            return [(start_s, math.inf, 0.0, self.speed)]
-        a, v = self.accel, self.speed
-        if floors is None:
-            return [(start_s, start_s + v / a, a, 0.0), (start_s + v / a, math.inf, 0.0, v)]
-        peak = min(v, math.sqrt(a * floors * self.floor_m))
-        t_up = peak / a
-        end = start_s + self.kinematics.stop_time(floors)
-        return [
-            (start_s, start_s + t_up, a, 0.0),
-            (start_s + t_up, end - t_up, 0.0, peak),
-            (end - t_up, end, -a, peak),
-        ]
 
     def run_j(self, load_kg: float, sense: int, covered_m: float, length_m: float | None) -> float:
         """Energy of a run that has covered ``covered_m`` metres so far. ``length_m`` is

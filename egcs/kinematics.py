@@ -7,7 +7,9 @@ three questions about a run that has covered ``n`` floors so far:
   can still stop at the floor ``n`` floors away (its decision point for that floor);
 - :meth:`stop_time`: seconds from the run's start to coming to rest ``n`` floors away;
 - :meth:`floors_covered`: how far the car has got after ``elapsed`` seconds of a run that
-  will stop ``n`` floors away (for renders and observations).
+  will stop ``n`` floors away (for renders and observations);
+- :meth:`phases`: the run's phases of constant acceleration, in seconds of the day, m/s²
+  and m/s (for the energy model and replays).
 """
 
 from __future__ import annotations
@@ -17,18 +19,23 @@ from typing import Protocol
 
 from egcs.config import Config
 
+#: A phase of a run: ``(from_s, to_s, accel along the motion, speed at from_s)``.
+Phase = tuple[float, float, float, float]
+
 
 class Kinematics(Protocol):
     def decision_time(self, n: int) -> float: ...
     def stop_time(self, n: int) -> float: ...
     def floors_covered(self, elapsed: float, n: int) -> float: ...
+    def phases(self, start_s: float, n: int | None) -> list[Phase]: ...
 
 
 class ConstantKinematics:
     """The paper's model: every floor takes ``floor_time_s``; stopping costs nothing extra."""
 
-    def __init__(self, floor_time_s: float) -> None:
+    def __init__(self, floor_time_s: float, floor_height_m: float) -> None:
         self.floor_time_s = floor_time_s
+        self.speed_mps = floor_height_m / floor_time_s
 
     def decision_time(self, n: int) -> float:
         return n * self.floor_time_s
@@ -38,6 +45,11 @@ class ConstantKinematics:
 
     def floors_covered(self, elapsed: float, n: int) -> float:
         return min(elapsed / self.floor_time_s, float(n))
+
+    def phases(self, start_s: float, n: int | None) -> list[Phase]:
+        """One phase at speed: ending after ``n`` floors, or open-ended (``n`` None)."""
+        end = math.inf if n is None else start_s + self.stop_time(n)
+        return [(start_s, end, 0.0, self.speed_mps)]
 
 
 class TrapezoidKinematics:
@@ -77,10 +89,25 @@ class TrapezoidKinematics:
             x = d - 0.5 * a * left * left
         return min(x / self.h, float(n))
 
+    def phases(self, start_s: float, n: int | None) -> list[Phase]:
+        """Speeding up, at speed, braking for a run of ``n`` floors; while ``n`` is None
+        (the car may still go on) speeding up to full speed, then open-ended at it."""
+        a, v = self.a, self.v
+        if n is None:
+            return [(start_s, start_s + v / a, a, 0.0), (start_s + v / a, math.inf, 0.0, v)]
+        peak = min(v, math.sqrt(a * n * self.h))
+        t_up = peak / a
+        end = start_s + self.stop_time(n)
+        return [
+            (start_s, start_s + t_up, a, 0.0),
+            (start_s + t_up, end - t_up, 0.0, peak),
+            (end - t_up, end, -a, peak),
+        ]
+
 
 def make_kinematics(config: Config) -> Kinematics:
     """The motion model a config asks for."""
     car = config.car
     if car.kinematics == "constant":
-        return ConstantKinematics(car.floor_time_s)
+        return ConstantKinematics(car.floor_time_s, config.building.floor_height_m)
     return TrapezoidKinematics(car.speed_mps, car.accel_mps2, config.building.floor_height_m)

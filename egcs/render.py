@@ -19,7 +19,8 @@ _CELL = 16
 
 
 def clock_text(t: float) -> str:
-    t = int(round(t))
+    """``HH:MM:SS`` of ``t`` seconds of the day, truncated to the second."""
+    t = math.floor(t)
     return f"{t // 3600:02d}:{t // 60 % 60:02d}:{t % 60:02d}"
 
 

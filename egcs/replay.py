@@ -20,13 +20,14 @@ Trace format ``egcs-replay/1`` (one JSON object; times in seconds of the day, fl
   at ``depart_s`` (when told to move; it stands at ``from`` while it turns round) and
   comes to rest at ``to`` at ``arrive_s`` (both ``null`` for a run still under way at the
   end); ``sense`` is +1 up or -1 down; ``pieces`` are its phases of constant
-  acceleration, ``[begin_s, end_s, x, v, a]`` (``end_s`` ``null`` if open-ended): from
-  ``begin_s`` the car is ``x + v·τ + a·τ²/2`` floors from ``from`` (τ seconds since
-  ``begin_s``) in its sense;
+  acceleration, ``[begin_s, end_s, x, v, a, j]`` (``end_s`` ``null`` if open-ended):
+  from ``begin_s`` the car is ``x + v·τ + a·τ²/2`` floors from ``from`` (τ seconds since
+  ``begin_s``) in its sense, drawing ``j`` joules per floor (negative: regenerated);
 - ``doors``: ``[car, open_s, close_s, floor, served]``, a door cycle serving
   ``served`` (1 up, 2 down), ``close_s`` ``null`` if open at the end;
-- ``energy``: ``standby_w`` (per car) and ``charges``, ``[time_s, car, joules]`` of each
-  run and door cycle as it finished (DESIGN.md §8).
+- ``energy``: ``standby_w`` (per car), ``door_w`` and ``charges``, ``[time_s, car,
+  joules]`` of each run and door cycle as it finished (DESIGN.md §8): the energy drawn by
+  time t is the charges so far, the part of the run or door cycle under way, and standby.
 
 A car is moving over ``[depart_s, arrival at to)``, has its doors open over
 ``[open_s, close_s)``, and is at rest otherwise.
@@ -37,14 +38,14 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from egcs.sim import Direction, Simulator, Status
+from egcs.sim import SIGN, Phase, Simulator, Status
 
 TRACE_FORMAT = "egcs-replay/1"
-_SIGN = {Direction.UP: 1, Direction.DOWN: -1}
 
 
 #: decimals kept: times to the microsecond, positions and speeds to 1e-9 floors, weights
@@ -56,13 +57,17 @@ def _time(value: float) -> float | None:
     return None if math.isnan(value) else round(value, _T)
 
 
-def _pieces(sim: Simulator, start_s: float, floors: int | None) -> list[list[float]]:
-    """A run's phases in floors: the energy model's ``(from_s, to_s, accel, speed)``."""
+def _pieces(
+    sim: Simulator, start_s: float, floors: int | None, load_kg: float, sense: int
+) -> list[list[float | None]]:
+    """A run's phases (:meth:`~egcs.kinematics.Kinematics.phases`) in floors, each with
+    the joules its car draws per floor of it (DESIGN.md §8: linear within a phase)."""
     h, x, pieces = sim.energy.floor_m, 0.0, []
-    for begin, end, accel, speed in sim.energy.segments(start_s, floors):
+    for begin, end, accel, speed in sim.kinematics.phases(start_s, floors):
         finish = None if math.isinf(end) else round(end, _T)
         rates = [round(x, _X), round(speed / h, _X), round(accel / h, _X)]
-        pieces.append([round(begin, _T), finish, *rates])
+        joules = round(sim.energy.per_metre_j(load_kg, sense, accel) * h, _J)
+        pieces.append([round(begin, _T), finish, *rates, joules])
         if not math.isinf(end):
             tau = end - begin
             x += (speed * tau + 0.5 * accel * tau * tau) / h
@@ -73,28 +78,42 @@ def trace(sim: Simulator, label: str, seed: int | None = None) -> dict[str, Any]
     """The ``egcs-replay/1`` trace of a simulation built with ``trace=True``."""
     if sim.trace is None:
         raise ValueError("trace: the simulator kept no event log (build it with trace=True)")
-    cfg = sim.config
+    n = len(sim.cars)
     runs: list[list[Any]] = []
     doors: list[list[Any]] = []
     open_run: dict[int, list[Any]] = {}
     open_doors: dict[int, list[Any]] = {}
+    # each car's load, kept as the simulator keeps it (an emptied car weighs exactly 0)
+    load_kg, riders = [0.0] * n, [0] * n
     for t, car, floor, what, who in sim.trace:
-        if what == "depart":
-            open_run[car] = [car, round(t, _T), None, floor, None, _SIGN[who], None]
+        if what == "board":
+            load_kg[car] += sim.weight_kg[who]
+            riders[car] += 1
+        elif what == "alight":
+            load_kg[car] -= sim.weight_kg[who]
+            riders[car] -= 1
+            if not riders[car]:
+                load_kg[car] = 0.0
+        elif what == "depart":
+            open_run[car] = [car, round(t, _T), None, floor, None, SIGN[who], load_kg[car]]
         elif what == "stop":
             run = open_run.pop(car)
-            n = abs(floor - run[3])
+            floors = abs(floor - run[3])
             run[2], run[4] = round(t, _T), floor
-            # the car left rest (after any turn) stop_time(n) before coming to rest here
-            run[6] = _pieces(sim, t - sim.kinematics.stop_time(n), n)
+            # a run comes to rest exactly stop_time(floors) after it leaves rest (after any
+            # turn): the simulator schedules its rest so
+            start_s = t - sim.kinematics.stop_time(floors)
+            run[6] = _pieces(sim, start_s, floors, run[6], run[5])
             runs.append(run)
         elif what == "open":
             open_doors[car] = [car, round(t, _T), None, floor, int(who)]
         elif what == "close":
             doors.append(open_doors.pop(car))
             doors[-1][2] = round(t, _T)
-    for car, run in open_run.items():  # still under way at the end
-        run[6] = _pieces(sim, sim.cars[car].run_start_s, None)
+    for car, run in open_run.items():  # under way at the end: braking, or free to go on
+        state = sim.cars[car]
+        floors = state.run_floors if state.phase == Phase.BRAKING else None
+        run[6] = _pieces(sim, state.run_start_s, floors, run[6], run[5])
         runs.append(run)
     doors.extend(open_doors.values())
     runs.sort(key=lambda r: (r[0], r[1]))
@@ -103,10 +122,10 @@ def trace(sim: Simulator, label: str, seed: int | None = None) -> dict[str, Any]
     return {
         "format": TRACE_FORMAT,
         "label": label,
-        "config": cfg.name,
+        "config": sim.config.name,
         "seed": seed,
         "floors": sim.floors,
-        "cars": len(sim.cars),
+        "cars": n,
         "capacity_kg": sim.capacity_kg,
         "start_floors": list(sim.config.start_floors),
         "start_s": sim.start_s,
@@ -128,9 +147,21 @@ def trace(sim: Simulator, label: str, seed: int | None = None) -> dict[str, Any]
         "doors": doors,
         "energy": {
             "standby_w": sim.energy.standby_w,
+            "door_w": sim.energy.door_w,
             "charges": [[round(t, _T), car, round(j, _J)] for t, car, j in sim.energy_log],
         },
     }
+
+
+_EMBEDDED = re.compile(r'<script type="application/json" id="egcs-traces">(.*?)</script>', re.S)
+
+
+def traces_in(page_text: str) -> list[dict[str, Any]]:
+    """The traces a replay page (:func:`page`) plays, read back from its text."""
+    found = _EMBEDDED.search(page_text)
+    if found is None:
+        raise ValueError("traces_in: not an egcs replay page (no embedded traces)")
+    return json.loads(found.group(1))  # JSON reads the page's escaped "<\\/" as "</"
 
 
 def _asset(name: str) -> str:
@@ -143,13 +174,13 @@ def page(traces: list[dict[str, Any]], title: str) -> str:
     if not traces:
         raise ValueError("page: give at least one trace")
     data = json.dumps(traces, separators=(",", ":"), allow_nan=False)
-    return (
-        _asset("replay.html")
-        .replace("{{title}}", html.escape(title))
-        .replace("{{style}}", _asset("replay.css"))
-        .replace("{{data}}", data.replace("</", "<\\/"))
-        .replace("{{script}}", _asset("replay.js"))
-    )
+    parts = {
+        "title": html.escape(title),
+        "style": _asset("replay.css"),
+        "data": data.replace("</", "<\\/"),
+        "script": _asset("replay.js"),
+    }
+    return re.sub(r"\{\{(\w+)\}\}", lambda m: parts[m.group(1)], _asset("replay.html"))
 
 
 def write_html(traces: list[dict[str, Any]], path: str | Path, title: str = "egcs replay") -> Path:

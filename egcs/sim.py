@@ -82,7 +82,8 @@ def served(floor: int, floors: int, sense: Direction) -> Direction:
 
 
 _CAR, _PATIENCE = 1, 2  # kinds of heap events
-_SIGN = (0, 1, -1)  # floor step per Direction
+#: The floor step of a run going each Direction (NONE, UP, DOWN).
+SIGN = (0, 1, -1)
 #: ISO 8100-1's design mass of one passenger (kg): what a dispatcher assumes of someone
 #: it cannot weigh.
 NOMINAL_PASSENGER_KG = 75.0
@@ -286,7 +287,7 @@ class Simulator:
             return float(car.floor)
         elapsed = max(0.0, self.time - car.run_start_s)  # still turning round: not moved yet
         covered = self.kinematics.floors_covered(elapsed, car.run_floors)
-        return car.run_from + _SIGN[car.motion] * covered
+        return car.run_from + SIGN[car.motion] * covered
 
     def energy_j(self, index: int) -> float:
         """Joules car ``index`` has drawn since the clock started (net of any energy its
@@ -299,7 +300,7 @@ class Simulator:
         elif car.phase in (Phase.MOVING, Phase.BRAKING):
             covered_m = abs(self.position(index) - car.run_from) * model.floor_m
             length_m = car.run_floors * model.floor_m if car.phase == Phase.BRAKING else None
-            total += model.run_j(car.load_kg, _SIGN[car.motion], covered_m, length_m)
+            total += model.run_j(car.load_kg, SIGN[car.motion], covered_m, length_m)
         return total
 
     def _charge(self, car: Car, joules: float) -> None:
@@ -389,7 +390,7 @@ class Simulator:
     def _come_to_rest(self, car: Car) -> None:
         """Arrive at rest at ``floor``: open as committed, else a decision point (1)."""
         run_m = car.run_floors * self.energy.floor_m
-        self._charge(car, self.energy.run_j(car.load_kg, _SIGN[car.motion], run_m, run_m))
+        self._charge(car, self.energy.run_j(car.load_kg, SIGN[car.motion], run_m, run_m))
         car.phase = Phase.STOPPED
         car.last_run = car.motion
         car.motion = Direction.NONE
@@ -554,11 +555,11 @@ class Simulator:
                 total += model.door_w * d
             elif car.phase in (Phase.MOVING, Phase.BRAKING):
                 floors = car.run_floors if car.phase == Phase.BRAKING else None
-                for begin, finish, accel, speed in model.segments(car.run_start_s, floors):
+                for begin, finish, accel, speed in self.kinematics.phases(car.run_start_s, floors):
                     lo, hi = max(begin, t0), min(finish, t)
                     if hi <= lo:
                         continue
-                    k = model.per_metre_j(car.load_kg, _SIGN[car.motion], accel)
+                    k = model.per_metre_j(car.load_kg, SIGN[car.motion], accel)
                     d_seg, x_seg = self._integrals(lo - s, hi - s)
                     # the speed is c0 + accel · x in x = τ - s
                     c0 = speed - accel * (begin - s)
@@ -568,7 +569,7 @@ class Simulator:
     def _car_event(self, car: Car) -> None:
         phase = car.phase
         if phase == Phase.MOVING:  # reached the decision point for the next floor
-            car.floor = car.run_from + _SIGN[car.motion] * car.run_floors
+            car.floor = car.run_from + SIGN[car.motion] * car.run_floors
             self._log(car, "pass", 0)
             self._decide(car)
         elif phase == Phase.BRAKING:

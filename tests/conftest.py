@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import random
 from collections.abc import Callable
 
 import pytest
@@ -112,6 +113,20 @@ def drive_sampling(
     return states
 
 
+def _mean(values: list[float]) -> float | None:
+    return sum(values) / len(values) if values else None
+
+
+def random_choice(seed: int) -> Callable[[Simulator, int], int]:
+    """A chooser for :func:`drive` that takes a random legal action, from ``seed``."""
+    rng = random.Random(seed)
+
+    def choose(sim: Simulator, car: int) -> int:
+        return rng.choice([a for a, ok in enumerate(sim.legal(car)) if ok])
+
+    return choose
+
+
 _STATE = {Phase.STOPPED: "rest", Phase.MOVING: "moving", Phase.BRAKING: "moving"}
 
 
@@ -134,6 +149,13 @@ def snapshot(sim: Simulator) -> dict:
         ],
         "waits": waits,
         "delivered": sim.status.count(Status.DELIVERED),
+        "mean_wait_s": _mean(
+            [
+                b - a
+                for a, b, s in zip(sim.arrival_s, sim.board_s, sim.status, strict=True)
+                if s == Status.DELIVERED
+            ]
+        ),
         "abandoned": sim.status.count(Status.ABANDONED),
         "energy_kwh": sim.energy_kwh(),
     }

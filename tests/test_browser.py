@@ -14,7 +14,8 @@ import random
 import shutil
 
 import pytest
-from conftest import drive_sampling
+from conftest import T0, drive_sampling, random_choice, snapshot
+from test_replay import scripted_day
 
 import egcs
 from egcs.render import clock_text
@@ -39,15 +40,6 @@ START = 30600.0  # 08:30 on office_4car, for half an hour
 def day_config():
     cfg = egcs.load_config("office_4car")
     return cfg.replace({"traffic.start_s": START, "env.end_s": START + 1800.0})
-
-
-def random_choice(seed: int):
-    rng = random.Random(seed)
-
-    def choose(sim: Simulator, car: int) -> int:
-        return rng.choice([a for a, ok in enumerate(sim.legal(car)) if ok])
-
-    return choose
 
 
 def play_day(times: list[float]) -> tuple[Simulator, list[dict]]:
@@ -94,6 +86,17 @@ def dom_state(page) -> dict:
             floor: Number(h.dataset.floor), direction: h.dataset.direction,
             count: Number(h.dataset.count) })),
           delivered: Number(document.querySelector('.panel .metrics').dataset.delivered),
+          ended: [...document.querySelectorAll('.panel .metrics')].map((m) => m.dataset.ended),
+          // each car box's bottom edge against the bottom of its floor's row, in pixels
+          offsets: [...document.querySelectorAll('.panel')].flatMap((panel) => {
+            const rows = [...panel.querySelectorAll('.floor')].reverse();  // floor 1 first
+            return [...panel.querySelectorAll('.car')].map((c) => {
+              const row = rows[Math.round(Number(c.dataset.position)) - 1];
+              const frac = Number(c.dataset.position) - Math.round(Number(c.dataset.position));
+              return c.getBoundingClientRect().bottom - row.getBoundingClientRect().bottom
+                + frac * row.getBoundingClientRect().height;
+            });
+          }),
         })"""
     )
 
@@ -107,6 +110,7 @@ def check(dom: dict, want: dict) -> None:
     for hall in dom["halls"]:
         assert hall["count"] == len(want["waits"][hall["direction"]][hall["floor"]]), hall
     assert dom["delivered"] == want["delivered"]
+    assert all(abs(px) <= 1.5 for px in dom["offsets"]), dom["offsets"]  # drawn where it is
 
 
 def test_the_page_plays_offline_and_shows_the_simulators_state(browser, tmp_path):
@@ -136,16 +140,23 @@ def test_the_page_plays_offline_and_shows_the_simulators_state(browser, tmp_path
     assert problems == []
 
 
-def test_policies_side_by_side_share_one_clock(browser, tmp_path):
+def test_days_side_by_side_share_one_clock_and_each_holds_at_its_end(browser, tmp_path):
+    """A random half hour on office_4car beside the scripted one-car day that ends at T0 +
+    64 s (07:32:44): at 08:00 the scripted panel shows its last state, marked over."""
     sim, (state,) = play_day([START + 900.0])
-    day = trace(sim, "random", 5)
-    path = write_html([day, {**day, "label": "again"}], tmp_path / "two.html")
+    short, short_day = scripted_day()
+    short_end = snapshot(short)
+    path = write_html([trace(sim, "random", 5), short_day], tmp_path / "two.html")
     page, problems = open_page(browser, path)
     page.evaluate(f"window.egcsReplay.seek({START + 900.0})")
     labels = page.eval_on_selector_all(".panel", "ps => ps.map((p) => p.dataset.label)")
-    assert labels == ["random", "again"]
+    assert labels == ["random", "scripted"]
     dom = dom_state(page)
     n = len(state["cars"])
-    assert dom["cars"][:n] == dom["cars"][n:]
-    check({**dom, "cars": dom["cars"][:n], "halls": dom["halls"][: len(dom["halls"]) // 2]}, state)
+    halls = 2 * sim.floors  # the first panel's
+    check({**dom, "cars": dom["cars"][:n], "halls": dom["halls"][:halls]}, state)
+    assert dom["ended"] == ["false", "true"]
+    assert dom["cars"][n:] == [{"position": 1.0, "state": "doors", "riders": 0}]
+    assert short_end["t"] == T0 + 64.0 and short_end["cars"][0]["state"] == "doors"
+    assert all(abs(px) <= 1.5 for px in dom["offsets"])
     assert problems == []

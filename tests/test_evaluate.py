@@ -15,6 +15,7 @@ from baselines import make_policy, run_episode
 from baselines.evaluate import parse_seeds, parse_window
 from egcs.cli import main
 from egcs.config import parse_assignment
+from egcs.replay import traces_in
 from egcs.traffic import generate
 
 TINY = [
@@ -47,8 +48,7 @@ def test_end_to_end_outputs_agree(tmp_path, capsys):
 
     # the first seed's day as replays: side by side, and one per policy
     def replayed(name: str) -> list[dict]:
-        text = (out / name).read_text()
-        days = json.loads(text.split('id="egcs-traces">')[1].split("</script>")[0])
+        days = traces_in((out / name).read_text())
         assert all(d["seed"] == 0 for d in days)
         return days
 

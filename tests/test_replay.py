@@ -11,11 +11,11 @@ import subprocess
 from importlib import resources
 
 import pytest
-from conftest import T0, drive_sampling, make_config, scripted
+from conftest import T0, drive_sampling, make_config, random_choice, scripted
 
 import egcs
 from egcs.cli import main
-from egcs.replay import TRACE_FORMAT, page, trace
+from egcs.replay import TRACE_FORMAT, page, trace, traces_in
 from egcs.sim import Action, Simulator
 from egcs.traffic import Passengers
 
@@ -99,25 +99,44 @@ def test_the_page_shows_hand_computed_positions_doors_and_queues():
     assert got[1]["cars"][0]["load_kg"] == 80.0
     assert got[6]["cars"][0]["sense"] == -1 and got[2]["cars"][0]["sense"] == 1
     assert got[9]["cars"][0]["served"] == 2  # doors at 2 serve down
-    assert got[9]["mean_wait_s"] == pytest.approx(20.0)  # waits 0 s and 40 s
+    # mean wait of the delivered, as the metrics count it: A's 0 s, then A's and B's 40 s
+    assert got[0]["mean_wait_s"] is None and got[9]["mean_wait_s"] == 0.0
+    assert got[-1]["mean_wait_s"] == pytest.approx(20.0)
     assert got[-1]["energy_kwh"] == pytest.approx(sim.energy_kwh(), abs=1e-9)
+
+
+@needs_node
+def test_a_car_braking_when_the_day_ends_is_drawn_braking():
+    """Told to stop at floor 3 at its decision point (T0 + 19), the car brakes until rest
+    at T0 + 21; the window ends at T0 + 20.5, 0.5 s short of it (0.125 m)."""
+    cfg = trapezoid_config().replace({"env.end_s": T0 + 20.5})
+    sim = Simulator(cfg, Passengers.from_rows(ROWS[:1]), trace=True)
+    states = drive_sampling(sim, scripted([(T0, a) for a in (OU, U, U, 0)]), [T0 + 20.0])
+    assert sim.time == T0 + 20.5 and sim.cars[0].phase.name == "BRAKING"
+    day = trace(sim, "scripted")
+    got = frames(day, [T0 + 20.0, T0 + 20.5])
+    assert got[0]["cars"][0]["position"] == pytest.approx(2.875, abs=1e-9)
+    assert got[0]["cars"][0]["position"] == pytest.approx(states[0]["cars"][0]["position"])
+    assert got[1]["cars"][0]["position"] == pytest.approx(2.96875, abs=1e-9)
+    assert got[1]["cars"][0]["position"] == pytest.approx(sim.position(0), abs=1e-9)
+    assert got[1]["energy_kwh"] == pytest.approx(sim.energy_kwh(), abs=1e-12)
 
 
 @needs_node
 def test_boardings_and_alightings_flash_for_the_recent_seconds():
     _, day = scripted_day()
-    just, later = frames(day, [T0 + 1.0, T0 + 3.0], recent_s=2.0)
-    assert just["cars"][0]["boarded"] == 1 and later["cars"][0]["boarded"] == 0
+    boarded, later, alighted = frames(day, [T0 + 1.0, T0 + 3.0, T0 + 24.5], recent_s=2.0)
+    assert boarded["cars"][0]["boarded"] == 1 and later["cars"][0]["boarded"] == 0
+    assert alighted["cars"][0]["alighted"] == 1 and later["cars"][0]["alighted"] == 0
 
 
-def random_choice(seed: int):
-    rng = random.Random(seed)
-
-    def choose(sim: Simulator, car: int) -> int:
-        legal = [a for a, ok in enumerate(sim.legal(car)) if ok]
-        return rng.choice(legal)
-
-    return choose
+@needs_node
+def test_a_day_that_is_over_holds_its_last_state():
+    sim, day = scripted_day()
+    at_end, after = frames(day, [T0 + 64.0, T0 + 500.0])
+    assert after == {**at_end, "ended": True} and at_end["ended"]
+    assert after["t"] == T0 + 64.0 and after["cars"][0]["state"] == "doors"
+    assert after["energy_kwh"] == pytest.approx(sim.energy_kwh(), abs=1e-12)
 
 
 @needs_node
@@ -138,7 +157,7 @@ def test_every_frame_equals_the_simulators_state_at_that_time(config, patience_s
     env.reset(seed=3)
     sim = Simulator(cfg, env.sim.passengers, trace=True)
     rng = random.Random(7)
-    times = sorted(rng.uniform(start, start + 3600.0) for _ in range(60))
+    times = [*sorted(rng.uniform(start, start + 3600.0) for _ in range(60)), start + 3600.0]
     states = drive_sampling(sim, random_choice(11), times)
     if patience_s:
         assert states[-1]["abandoned"] > 0
@@ -155,6 +174,8 @@ def test_every_frame_equals_the_simulators_state_at_that_time(config, patience_s
             for w_got, w_want in zip(got["waits"][side], want["waits"][side], strict=True):
                 assert sorted(w_got) == pytest.approx(sorted(w_want), abs=1e-5)
         assert (got["delivered"], got["abandoned"]) == (want["delivered"], want["abandoned"])
+        assert got["mean_wait_s"] == pytest.approx(want["mean_wait_s"], abs=1e-6)
+        assert got["energy_kwh"] == pytest.approx(want["energy_kwh"], abs=1e-7)  # mJ rounding
 
 
 def test_the_trace_accounts_for_everyone_and_is_versioned():
@@ -169,14 +190,17 @@ def test_the_trace_accounts_for_everyone_and_is_versioned():
         [T0 + 60.0, T0 + 64.0, 2, 1, -1],
     ]
     # the reversed run leaves rest 1 s after it was told to (turn time)
-    assert day["runs"][1][6][0] == [T0 + 39.0, T0 + 41.0, 0.0, 0.0, 0.25]
+    # and, empty going down, draws (−Δm·g + M·a)/η = (750 g + 2750) / 0.8 J per metre of
+    # speeding up: 50537.5 J per 4 m floor
+    assert day["runs"][1][6][0] == [T0 + 39.0, T0 + 41.0, 0.0, 0.0, 0.25, 50537.5]
     assert [d[1:] for d in day["doors"]] == [
         [T0, T0 + 15.0, 1, 1],
         [T0 + 23.0, T0 + 38.0, 4, 1],
         [T0 + 45.0, T0 + 60.0, 2, 2],
         [T0 + 64.0, None, 1, 1],  # open when the day ended
     ]
-    assert "</script" not in page([day], "t").split('id="egcs-traces">')[1].split("</script>")[0]
+    title = "a {{data}} </script> title"
+    assert traces_in(page([day], title)) == [day]  # nothing in the page breaks its data
 
 
 def test_a_trace_needs_the_event_log():
@@ -199,8 +223,7 @@ def test_replay_command_side_by_side_and_windowed(tmp_path):
     out = tmp_path / "day.html"
     args = ["replay", "--config", "office_4car", "--policy", "naive,eta", "--seed", "2"]
     assert main([*args, "--window", "08:30-09:00", "--out", str(out)]) == 0
-    text = out.read_text()
-    data = json.loads(text.split('id="egcs-traces">')[1].split("</script>")[0])
+    data = traces_in(out.read_text())
     assert [d["label"] for d in data] == ["naive", "eta"]
     assert all(d["start_s"] == 30600.0 and d["end_s"] == 32400.0 for d in data)
     assert data[0]["passengers"]["arrival_s"] == data[1]["passengers"]["arrival_s"]
@@ -210,7 +233,7 @@ def test_replay_command_side_by_side_and_windowed(tmp_path):
     ("extra", "message"),
     [
         (["--policy", ","], "error: --policy: name at least one policy (got ',')"),
-        (["--policy", "nope"], "error: policy: unknown policy"),
+        (["--policy", "naive,nope"], "error: policy: unknown policy"),
         (["--window", "9-10"], "error: --window: must look like 08:30-09:30 (got '9-10')"),
         (["--out", "/nonexistent/dir/x.html"], "error: --out: cannot write file"),
     ],

@@ -46,21 +46,24 @@
     };
   }
 
-  // Floors covered by time t on a run (0 while it turns round before its first piece).
-  function covered(run, t) {
+  // How far a run has got by time t (floors; 0 while it turns round before its first
+  // piece) and the joules it has drawn so far (linear in distance within each piece).
+  function progress(run, t) {
     const [, , arrive, from, to, , pieces] = run;
     let x = 0;
-    for (const [begin, end, x0, v, a] of pieces) {
+    let joules = 0;
+    for (const [begin, end, x0, v, a, perFloor] of pieces) {
       if (t < begin) break;
       const tau = (end === null ? t : Math.min(t, end)) - begin;
       x = x0 + v * tau + 0.5 * a * tau * tau;
+      joules += perFloor * (x - x0);
     }
     if (arrive !== null) x = Math.min(x, Math.abs(to - from));
-    return x;
+    return { x, joules };
   }
 
   // A car at time t: position (floors), state (rest | moving | doors), sense of motion,
-  // the direction its open doors serve, and the floor it is at or last left.
+  // the direction its open doors serve, and the joules of its run or door cycle so far.
   function carAt(prepared, car, t) {
     const runs = prepared.runs[car];
     const doors = prepared.doors[car];
@@ -69,23 +72,25 @@
     const d = lastAtOrBefore(doors.starts, t);
     const cycle = d >= 0 ? doors.rows[d] : null;
     if (cycle && (cycle[2] === null || t < cycle[2])) {
-      return { position: cycle[3], state: "doors", sense: 0, served: cycle[4] };
+      const joules = prepared.trace.energy.door_w * (t - cycle[1]);
+      return { position: cycle[3], state: "doors", sense: 0, served: cycle[4], joules };
     }
     if (run && (run[2] === null || t < run[2])) {
-      const position = run[3] + run[5] * covered(run, t);
-      return { position, state: "moving", sense: run[5], served: 0 };
+      const { x, joules } = progress(run, t);
+      return { position: run[3] + run[5] * x, state: "moving", sense: run[5], served: 0, joules };
     }
     const latest = Math.max(run ? run[2] : -Infinity, cycle ? cycle[2] : -Infinity);
     let floor = prepared.trace.start_floors[car];
     if (run && latest === run[2]) floor = run[4];
     else if (cycle) floor = cycle[3];
-    return { position: floor, state: "rest", sense: 0, served: 0 };
+    return { position: floor, state: "rest", sense: 0, served: 0, joules: 0 };
   }
 
-  // Everything the page shows at time t. `recentS`: how far back a boarding or alighting
-  // still counts as just happened.
-  function frameAt(prepared, t, recentS = 0) {
+  // Everything the page shows at time t (held at the trace's end once its day is over).
+  // `recentS`: how far back a boarding or alighting still counts as just happened.
+  function frameAt(prepared, time, recentS = 0) {
     const trace = prepared.trace;
+    const t = Math.min(time, trace.end_s);
     const p = trace.passengers;
     const floors = trace.floors;
     const cars = [];
@@ -98,9 +103,8 @@
       waits.down.push([]);
     }
     let arrived = 0;
-    let boarded = 0;
-    let waitSum = 0;
     let delivered = 0;
+    let waitSum = 0; // over the delivered, as the episode's metrics count it
     let abandoned = 0;
     for (let k = 0; k < p.arrival_s.length; k++) {
       const arrival = p.arrival_s[k];
@@ -110,11 +114,10 @@
       const alight = p.alight_s[k];
       const abandon = p.abandon_s[k];
       if (board !== null && board <= t) {
-        boarded++;
-        waitSum += board - arrival;
         const car = cars[p.car[k]];
         if (alight !== null && alight <= t) {
           delivered++;
+          waitSum += board - arrival;
           if (t - alight <= recentS) car.alighted++;
         } else {
           car.riders++;
@@ -131,26 +134,27 @@
     const c = lastAtOrBefore(prepared.chargeTimes, t);
     const joules =
       (c >= 0 ? prepared.chargeSums[c] : 0) +
-      trace.energy.standby_w * trace.cars * Math.max(0, t - trace.start_s);
-    const waiting = waits.up.reduce((n, w) => n + w.length, 0) +
-      waits.down.reduce((n, w) => n + w.length, 0);
+      cars.reduce((j, car) => j + car.joules, 0) +
+      trace.energy.standby_w * trace.cars * (t - trace.start_s);
+    const count = (side) => side.reduce((n, w) => n + w.length, 0);
     return {
       t,
+      ended: time >= trace.end_s,
       cars,
       waits,
       arrived,
-      waiting,
+      waiting: count(waits.up) + count(waits.down),
       riding: cars.reduce((n, car) => n + car.riders, 0),
-      boarded,
       delivered,
       abandoned,
-      mean_wait_s: boarded ? waitSum / boarded : null,
+      mean_wait_s: delivered ? waitSum / delivered : null,
       energy_kwh: joules / J_PER_KWH,
     };
   }
 
+  // HH:MM:SS of a time of day, truncated to the second (as egcs.render.clock_text).
   function clockText(t) {
-    const s = Math.round(t);
+    const s = Math.floor(t);
     const pad = (n) => String(n).padStart(2, "0");
     return `${pad(Math.floor(s / 3600))}:${pad(Math.floor(s / 60) % 60)}:${pad(s % 60)}`;
   }
@@ -207,7 +211,8 @@
       const car = el("div", "car", shaft);
       car.style.height = `${floorPx - 2}px`;
       car.dataset.car = String(i);
-      carNodes.push({ car, text: el("span", "riders", car), flash: el("span", "flash", car) });
+      const fill = el("span", "fill", car);
+      carNodes.push({ car, fill, text: el("span", "riders", car), flash: el("span", "flash", car) });
     }
     return { prepared, section, metrics, hallCells, carNodes, floorPx };
   }
@@ -233,11 +238,14 @@
       for (let f = 1; f <= floors; f++) drawHall(panel.hallCells[side][f], frame.waits[side][f]);
     }
     frame.cars.forEach((state, i) => {
-      const { car, text, flash } = panel.carNodes[i];
+      const { car, fill, text, flash } = panel.carNodes[i];
       car.style.bottom = `${(state.position - 1) * panel.floorPx}px`;
       car.dataset.position = state.position.toFixed(3);
       car.dataset.state = state.state;
       car.dataset.riders = String(state.riders);
+      car.dataset.load = state.load_kg.toFixed(1);
+      const full = Math.min(state.load_kg / panel.prepared.trace.capacity_kg, 1);
+      fill.style.height = `${(100 * full).toFixed(1)}%`;
       car.className = `car ${state.state}`;
       const way = state.state === "doors" ? (state.served === 1 ? 1 : -1) : state.sense;
       const arrow = way > 0 ? "\u25B2" : way < 0 ? "\u25BC" : "";
@@ -252,10 +260,12 @@
     m.dataset.delivered = String(frame.delivered);
     m.dataset.waiting = String(frame.waiting);
     const wait = frame.mean_wait_s === null ? "n/a" : `${frame.mean_wait_s.toFixed(1)} s`;
+    m.dataset.ended = String(frame.ended);
     m.textContent =
       `delivered ${frame.delivered} \u00B7 waiting ${frame.waiting} \u00B7 riding ` +
       `${frame.riding} \u00B7 abandoned ${frame.abandoned}\nmean wait ${wait} \u00B7 ` +
-      `energy ${frame.energy_kwh.toFixed(2)} kWh`;
+      `energy ${frame.energy_kwh.toFixed(2)} kWh` +
+      (frame.ended ? ` \u00B7 day over at ${clockText(frame.t)}` : "");
   }
 
   function start() {
