@@ -23,10 +23,10 @@ that car left with.
 
 from __future__ import annotations
 
-from operator import itemgetter
-from typing import Any, NamedTuple
+from typing import Any
 
 from egcs.masks import obey
+from egcs.routes import OPPOSITE, Stop, committed, floors_along, timeline
 from egcs.sim import (
     MOVE,
     NOMINAL_PASSENGER_KG,
@@ -39,52 +39,11 @@ from egcs.sim import (
     served,
 )
 
-_OPPOSITE = {Direction.UP: Direction.DOWN, Direction.DOWN: Direction.UP}
-_FLOOR = itemgetter(0)  # a Stop's floor
-#: Passengers assumed to board or alight at each planned stop, for dwell estimates.
-MOVERS_PER_STOP = 1.0
-
 
 def room(building: BuildingView, car: CarView) -> float:
     """How many more nominal passengers ``car`` can take now."""
     by_weight = (building.capacity_kg - car.load_kg) / NOMINAL_PASSENGER_KG
     return max(0.0, min(by_weight, building.capacity_persons - car.persons))
-
-
-class Stop(NamedTuple):
-    """A floor a car has to visit; ``direction`` NONE for a rider's car call."""
-
-    floor: int
-    direction: Direction
-
-
-def route(floor: int, heading: Direction, stops: list[Stop]) -> list[Stop]:
-    """The order in which a car at ``floor`` heading ``heading`` visits ``stops``: first
-    everything ahead it can serve on the way, then the opposite sweep, then the rest."""
-    if heading == Direction.NONE:
-        heading = Direction.UP if any(s.floor > floor for s in stops) else Direction.DOWN
-    up = heading == Direction.UP
-    back = _OPPOSITE[heading]
-    first, second, third = [], [], []  # stops are distinct: each lands in one list
-    for s in stops:
-        if (s.floor >= floor if up else s.floor <= floor) and s.direction != back:
-            first.append(s)
-        elif s.direction != heading:
-            second.append(s)
-        else:
-            third.append(s)
-    first.sort(key=_FLOOR, reverse=not up)  # stable: ties keep their order in ``stops``
-    second.sort(key=_FLOOR, reverse=up)
-    third.sort(key=_FLOOR, reverse=not up)
-    return first + second + third
-
-
-def origin(car: CarView) -> int:
-    """The first floor where ``car`` can still stop: a moving car that is not at a
-    decision point has already committed to pass its latest decision floor."""
-    if car.phase == Phase.MOVING and not car.deciding:
-        return car.floor + (1 if car.motion == Direction.UP else -1)
-    return car.floor
 
 
 class GroupDispatcher:
@@ -205,8 +164,8 @@ class GroupDispatcher:
                 return open_for(sense)
             if ahead(sense):
                 return MOVE[sense]
-            if self._serves(building, car, mine, _OPPOSITE[sense]):
-                return open_for(_OPPOSITE[sense])  # turn round here
+            if self._serves(building, car, mine, OPPOSITE[sense]):
+                return open_for(OPPOSITE[sense])  # turn round here
             return Action.IDLE
 
         sense, empty = car.direction, not car.persons
@@ -220,7 +179,7 @@ class GroupDispatcher:
                 return Action.IDLE
             nearest = min(floors, key=lambda f: (abs(f - here), f))
             sense = Direction.UP if nearest > here else Direction.DOWN
-        back = _OPPOSITE[sense]
+        back = OPPOSITE[sense]
         if ahead(sense):
             return MOVE[sense]
         if empty and Stop(here, back) in mine:
@@ -229,14 +188,6 @@ class GroupDispatcher:
             return MOVE[back]
         return Action.IDLE
 
-    def stops(self, car: CarView, extra: set[Stop]) -> list[Stop]:
-        """The car's committed stops: its riders' floors and the hall calls in ``extra``."""
-        return [Stop(f, Direction.NONE) for f in car.calls] + sorted(extra)
-
-    @staticmethod
-    def heading(car: CarView) -> Direction:
-        return car.motion if car.phase == Phase.MOVING else car.direction
-
 
 class CollectivePolicy(GroupDispatcher):
     """Full collective control with nearest-car assignment of hall calls."""
@@ -244,18 +195,8 @@ class CollectivePolicy(GroupDispatcher):
     serves_any_call_ahead = True
 
     def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
-        return self.floors_to(car, call)
-
-    def floors_to(self, car: CarView, call: Stop) -> int:
         """Floors ``car`` travels before serving ``call`` along its collective route."""
-        at = origin(car)
-        travelled = 0
-        for stop in route(at, self.heading(car), self.stops(car, {call})):
-            travelled += abs(stop.floor - at)
-            at = stop.floor
-            if stop == call:
-                break
-        return travelled
+        return floors_along(car, committed(car, {call}), call)
 
 
 class EtaPolicy(GroupDispatcher):
@@ -267,15 +208,5 @@ class EtaPolicy(GroupDispatcher):
     def arrival_s(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
         """Seconds until ``car`` could open for ``call``, stopping first at every committed
         stop on its route (rest-to-rest runs plus a dwell per stop)."""
-        cfg = building.config.car
-        dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
-        t = max(0.0, car.busy_until_s - building.time) if car.phase != Phase.MOVING else 0.0
-        at, dwell = origin(car), 0.0
-        for stop in route(at, self.heading(car), self.stops(car, plan | {call})):
-            if stop.floor != at:
-                t += dwell + building.kinematics.stop_time(abs(stop.floor - at))
-                at, dwell = stop.floor, 0.0
-            if stop == call:
-                return t
-            dwell = dwell_s  # one door cycle per floor, however many stops share it
-        return t
+        stops = committed(car, plan | {call})
+        return next(t for stop, t in timeline(building, car, stops) if stop == call)

@@ -30,6 +30,9 @@ REWARDS = ("system", "waiting", "squared_waiting")
 ILLEGAL_ACTIONS = ("noop", "raise")
 HALL_SENSING = ("counts", "buttons")
 ACTION_MASKS = ("legal", "constrained")
+HALL_CALLS = ("conventional", "destination")
+#: Who assigns a registered passenger to a car in destination mode (DESIGN.md §9).
+ASSIGNERS = ("etd", "nearest", "agent")
 #: Crites & Barto's (1996) down-peak profile: arrivals per floor per 5 minutes.
 CRITES_BARTO_RATES = (1, 2, 4, 4, 18, 12, 8, 7, 18, 5, 3, 2)
 
@@ -145,12 +148,14 @@ def _spec(default: Any, check: Callable[[str, Any], Any]) -> Any:
 
 @dataclass(frozen=True)
 class BuildingConfig:
-    """The building: ``floors`` (labelled 1..F), the ``lobby`` floor, the number of cars."""
+    """The building: ``floors`` (labelled 1..F), the ``lobby`` floor, the number of cars,
+    and its hall panels: ``conventional`` up/down buttons or ``destination`` control."""
 
     floors: int = _spec(8, _integer(2))
     lobby: int = _spec(1, _integer(1))
     cars: int = _spec(1, _integer(1))
     floor_height_m: float = _spec(4.5, _positive)
+    hall_calls: str = _spec("conventional", _choice(HALL_CALLS))
 
 
 @dataclass(frozen=True)
@@ -200,7 +205,8 @@ class TrafficConfig:
 @dataclass(frozen=True)
 class EnvConfig:
     """The RL view: observation and reward functions, idle wake-up, episode end, what
-    the group knows about the halls (``hall_sensing``) and the action mask."""
+    the group knows about the halls (``hall_sensing``), the action mask and, in
+    destination mode, who assigns passengers to cars (``assigner``)."""
 
     observation: str | None = _spec(None, _optional(_choice(OBSERVATIONS)))
     reward: str = _spec("system", _choice(REWARDS))
@@ -210,6 +216,7 @@ class EnvConfig:
     illegal_action: str = _spec("noop", _choice(ILLEGAL_ACTIONS))
     hall_sensing: str = _spec("counts", _choice(HALL_SENSING))
     action_mask: str = _spec("legal", _choice(ACTION_MASKS))
+    assigner: str = _spec("etd", _choice(ASSIGNERS))
     energy_weight_s_per_kwh: float = _spec(0.0, non_negative)
 
 
@@ -339,6 +346,9 @@ def _check_consistency(cfg: Config) -> None:
                 raise fail(f"car.{key}", "is required by trapezoid kinematics", None)
     if e.end_s <= t.start_s:
         raise fail("env.end_s", f"must be greater than traffic.start_s = {t.start_s:g}", e.end_s)
+    if b.hall_calls == "destination" and e.hall_sensing != "counts":
+        what = "destination control registers every passenger: it needs counts"
+        raise fail("env.hall_sensing", what, e.hall_sensing)
     if t.profile == "csv" and t.path is None:
         raise fail("traffic.path", "is required by the csv profile", None)
     if t.profile != "csv":

@@ -90,7 +90,8 @@ NOMINAL_PASSENGER_KG = 75.0
 
 
 class Car:
-    """One car: position, motion, doors, indicator, riders, car-call buttons, load."""
+    """One car: position, motion, doors, indicator, riders, car-call buttons, load, and (in
+    destination mode) the passengers assigned to it who still wait."""
 
     __slots__ = (
         "index",
@@ -112,6 +113,7 @@ class Car:
         "token",
         "energy_j",
         "doors_since_s",
+        "pickups",
     )
 
     def __init__(self, index: int, floor: int, floors: int) -> None:
@@ -134,6 +136,9 @@ class Car:
         self.token = 0  # bumps invalidate this car's pending event
         self.energy_j = 0.0  # finished runs and door cycles (standby is by the clock)
         self.doors_since_s = 0.0  # when the current door cycle began
+        #: destination control: pickups[direction][floor] = passengers assigned to this car
+        #: waiting there (index 1..F)
+        self.pickups: list[list[int]] = [[], [0] * (floors + 1), [0] * (floors + 1)]
 
 
 class Simulator:
@@ -182,6 +187,16 @@ class Simulator:
         # idle cars wake at every arrival, or (hall_sensing: buttons) at those they can see
         self._wake_on_every_arrival = config.env.hall_sensing == "counts"
         self.patience_s = config.traffic.patience_s
+        #: destination control (DESIGN.md §9): each arrival is assigned a car at once, by
+        #: the config's heuristic, or (``assigner: agent``) by :meth:`assign`
+        self.destination_control = b.hall_calls == "destination"
+        self._assigner = None
+        if self.destination_control and config.env.assigner != "agent":
+            from egcs.assign import ASSIGNERS  # lazy: the assigners read this module
+
+            self._assigner = ASSIGNERS[config.env.assigner]
+        #: ``assigner: agent``: the passenger who has just registered and awaits a car
+        self.registering: int | None = None
         self.time = float(config.traffic.start_s if start_s is None else start_s)
         self.start_s = self.time
         passengers.check(config, start_s=self.time)
@@ -258,6 +273,13 @@ class Simulator:
     def hall_call(self, floor: int, direction: Direction) -> bool:
         """Whether the hall button for ``direction`` is lit at ``floor``."""
         return bool(self.queues[direction][floor])
+
+    def waiting_for(self, index: int, floor: int, direction: Direction) -> int:
+        """How many car ``index`` could take at ``floor`` going ``direction``: everyone
+        waiting there, or under destination control those assigned to it."""
+        if self.destination_control:
+            return self.cars[index].pickups[direction][floor]
+        return len(self.queues[direction][floor])
 
     def has_room(self, index: int) -> bool:
         """Whether one more nominal passenger (:data:`NOMINAL_PASSENGER_KG`) fits in car
@@ -429,13 +451,32 @@ class Simulator:
                 car.load_kg = 0.0  # no float residue on an empty car
         queue = self.queues[served][floor]
         boarded = 0
-        while boarded < len(queue) and self._fits(car, queue[boarded]):
-            self._board(car, queue[boarded])
-            boarded += 1
-        if boarded:
-            del queue[:boarded]
+        if not self.destination_control:
+            while boarded < len(queue) and self._fits(car, queue[boarded]):
+                self._board(car, queue[boarded])
+                boarded += 1
+            if boarded:
+                del queue[:boarded]
+        elif car.pickups[served][floor]:
+            boarded = self._board_assigned(car, queue)
+            car.pickups[served][floor] -= boarded
         car.busy_until_s = t + self.door_time_s + self.transfer_time_s * (moved + boarded)
         self._schedule(car, car.busy_until_s)
+
+    def _board_assigned(self, car: Car, queue: list[int]) -> int:
+        """Destination control: those in ``queue`` assigned to ``car`` board in arrival
+        order while it has room; return how many did."""
+        staying, boarded, full = [], 0, False
+        for pid in queue:
+            if not full and self.car_of[pid] == car.index:
+                if self._fits(car, pid):
+                    self._board(car, pid)
+                    boarded += 1
+                    continue
+                full = True  # nobody assigned behind them jumps the queue
+            staying.append(pid)
+        queue[:] = staying
+        return boarded
 
     def _fits(self, car: Car, pid: int) -> bool:
         return (
@@ -474,6 +515,10 @@ class Simulator:
         """Run events until a car is at a decision point, the clock reaches ``until``, or
         (with ``stop_when_done``) everyone is done. Returns the simulated seconds that
         passed."""
+        if self.registering is not None:
+            raise ValueError(
+                f"advance: assign passenger {self.registering} to a car first (got until={until})"
+            )
         start = self.time
         queue, arrivals, arrival_s = self._queue, self._arrivals, self.arrival_s
         while self.n_finished < self._stop_after:
@@ -492,6 +537,8 @@ class Simulator:
                 self._clock(t)
                 self._arrive(pid)
                 self.events += 1
+                if self.registering is not None:
+                    return self.time - start  # the dispatcher decides now
                 continue
             _, _, kind, a, token = heapq.heappop(queue)
             if kind == _CAR:
@@ -604,18 +651,44 @@ class Simulator:
             self.n_asleep = 0
 
     def _arrive(self, pid: int) -> None:
-        floor = self.origin[pid]
-        sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
         self.status[pid] = Status.WAITING
         self.n_waiting += 1
         self._waiting_arrival_sum += self.arrival_s[pid]
-        for car in self.cars:  # doors already open here for this direction?
+        if not self.destination_control:
+            self._register(pid, None)
+        elif self._assigner is None:
+            self.registering = pid  # advance returns: the dispatcher agent assigns
+        else:
+            self._register(pid, self._assigner(self, pid))
+
+    def assign(self, index: int) -> None:
+        """``assigner: agent``: give the passenger who is registering (:attr:`registering`)
+        car ``index``, at once and for good."""
+        pid, n = self.registering, len(self.cars)
+        if pid is None:
+            raise ValueError(f"assign: no passenger is registering now (got car {index!r})")
+        if not 0 <= integer(index) < n:
+            raise ValueError(f"assign: car must be an index in 0..{n - 1} (got {index!r})")
+        self.registering = None
+        self._register(pid, int(index))
+
+    def _register(self, pid: int, assigned: int | None) -> None:
+        """Passenger ``pid`` joins the hall (for car ``assigned`` under destination control):
+        they board at once a car whose doors are open here for their direction with room
+        and nobody it takes waiting ahead of them; else they wait, lighting the call."""
+        floor = self.origin[pid]
+        sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
+        queue = self.queues[sense][floor]
+        if assigned is not None:
+            self.car_of[pid] = assigned
+        for car in self.cars if assigned is None else (self.cars[assigned],):
+            ahead = car.pickups[sense][floor] if assigned is not None else queue
             if (
                 car.phase == Phase.DOORS
                 and car.floor == floor
                 and car.direction == sense
                 and self._fits(car, pid)
-                and not self.queues[sense][floor]
+                and not ahead
             ):
                 self._board(car, pid)
                 if self.transfer_time_s:
@@ -623,11 +696,12 @@ class Simulator:
                     self._schedule(car, car.busy_until_s)
                 break
         else:
-            queue = self.queues[sense][floor]
             seen = self._wake_on_every_arrival or not queue  # counted, or a button lights
             if not queue:
                 self.call_s[sense][floor] = self.time
             queue.append(pid)
+            if assigned is not None:
+                self.cars[assigned].pickups[sense][floor] += 1
             if self.patience_s is not None:
                 self._push(self.time + self.patience_s, _PATIENCE, pid, 0)
             if not seen:
@@ -638,6 +712,8 @@ class Simulator:
         floor = self.origin[pid]
         sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
         self.queues[sense][floor].remove(pid)
+        if self.car_of[pid] >= 0:  # destination control: no longer the car's to pick up
+            self.cars[self.car_of[pid]].pickups[sense][floor] -= 1
         self.status[pid] = Status.ABANDONED
         self.n_waiting -= 1
         self.n_finished += 1
@@ -776,6 +852,13 @@ class BuildingView:
         """How long this call has waited (0 if the button is dark): with ``counts`` the
         oldest waiter's wait, with ``buttons`` the time since the button was registered."""
         return call_age_s(self._sim, floor, direction)
+
+    def waiting_for(self, index: int, floor: int, direction: Direction) -> int:
+        """How many car ``index`` could take at ``floor`` going ``direction``: everyone
+        waiting there, or under destination control those assigned to it."""
+        if self.destination_control:
+            return self.cars[index].pickups[direction][floor]
+        return len(self.queues[direction][floor])
 
     def has_room(self, index: int) -> bool:
         """Whether one more nominal passenger fits in car ``index``."""

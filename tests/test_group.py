@@ -7,7 +7,7 @@ from conftest import recount
 
 import egcs
 from baselines import make_policy, run_episode
-from baselines.group import Stop, route
+from egcs.routes import Stop, route
 from egcs.sim import Action, Direction
 
 UP, DOWN, NONE = Direction.UP, Direction.DOWN, Direction.NONE
