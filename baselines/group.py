@@ -13,6 +13,10 @@ Both dispatchers share the same car logic and differ in how hall calls are assig
   its car's plan, and every assignment is revisited at every decision. A car stops only
   for its own riders and its own hall calls.
 
+Under destination control (``building.hall_calls: destination``) the building has already
+assigned every passenger a car: each car serves the calls of its own passengers, with the
+same car logic.
+
 A crowded call gets more than one car: while more people wait there than the chosen cars
 have room for, the next cheapest car is added too. They see the halls as
 ``env.hall_sensing`` allows: with ``counts`` how many wait; with ``buttons`` only lit
@@ -25,6 +29,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from egcs.assign import assign_registering
 from egcs.masks import obey
 from egcs.routes import OPPOSITE, Stop, committed, floors_along, timeline
 from egcs.sim import (
@@ -68,19 +73,26 @@ class GroupDispatcher:
         """Every car's action; with observations, kept within their masks (a trainer's
         guide may pass none)."""
         building = self.env.building
-        agents = self.env.possible_agents
+        agents = self.env.cars
         if not any(building.deciding(i) for i in range(len(agents))):
-            return dict.fromkeys(agents, int(Action.IDLE))
+            return assign_registering(building, dict.fromkeys(agents, int(Action.IDLE)))
         cars = building.cars()
-        if building.hall_sensing == "buttons":
-            self.watch_departures(building, cars)
-        self.assigned = self.assign(building, cars)
-        return {
+        if building.destination_control:  # the building assigned every passenger a car
+            self.assigned = {}
+            for car in cars:
+                for call in building.calls_for(car.index):
+                    self.assigned.setdefault(Stop(*call), set()).add(car.index)
+        else:
+            if building.hall_sensing == "buttons":
+                self.watch_departures(building, cars)
+            self.assigned = self.assign(building, cars)
+        actions = {
             agent: obey(self.steer(building, car), obs.get(agent, {}).get("action_mask"))
             if car.deciding
             else int(Action.IDLE)
             for agent, car in zip(agents, cars, strict=True)
         }
+        return assign_registering(building, actions)
 
     def watch_departures(self, building: BuildingView, cars: list[CarView]) -> None:
         """Under ``buttons``: note the calls a car has just left with people waiting (its
@@ -140,7 +152,7 @@ class GroupDispatcher:
             return False  # a full car does not stop for a call it cannot take
         if Stop(car.floor, d) in mine:
             return True
-        return self.serves_any_call_ahead and building.hall_call(car.floor, d)
+        return self.serves_any_call_ahead and building.call_for(car.index, car.floor, d)
 
     def steer(self, building: BuildingView, car: CarView) -> Action:
         """The car logic: serve what is ahead, reverse when nothing is, park when idle."""

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from egcs.assign import assign_registering
 from egcs.masks import obey
 from egcs.sim import MOVE, OPEN, Action, BuildingView, CarView, Direction, Phase, served
 
@@ -39,12 +40,12 @@ class NaivePolicy:
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
         """Every car's action; with observations, kept within their masks (a trainer's
         guide may pass none)."""
-        building, agents = self.env.building, self.env.possible_agents
+        building, agents = self.env.building, self.env.cars
         actions = dict.fromkeys(agents, int(Action.IDLE))
         for i in building.deciding_cars():
             action = self.decide(building, building.car(i))
             actions[agents[i]] = obey(action, obs.get(agents[i], {}).get("action_mask"))
-        return actions
+        return assign_registering(building, actions)
 
     def decide(self, building: BuildingView, car: CarView) -> Action:
         if car.persons == 0:
@@ -59,7 +60,9 @@ class NaivePolicy:
             return Action.IDLE
         self.claims[car.index] = target
         if target == car.floor:
-            lit = [d for d in (Direction.UP, Direction.DOWN) if building.hall_call(target, d)]
+            lit = [
+                d for d in (Direction.UP, Direction.DOWN) if building.call_for(car.index, target, d)
+            ]
             return OPEN[lit[int(self.rng.integers(len(lit)))] if len(lit) > 1 else lit[0]]
         heading = Direction.UP if target > car.floor else Direction.DOWN
         if car.phase == Phase.MOVING and car.motion != heading:
@@ -67,7 +70,7 @@ class NaivePolicy:
         return MOVE[heading]
 
     def _nearest_call(self, building: BuildingView, car: CarView) -> int | None:
-        """The nearest floor with a lit hall button that no other empty car has claimed;
+        """The nearest floor with a hall call for this car that no other empty car has claimed;
         ties go to the floor ahead of a moving car, then to the lower floor."""
         claimed = {
             floor
@@ -75,7 +78,7 @@ class NaivePolicy:
             if other != car.index and building.persons(other) == 0
         }
         best = None
-        for floor, _ in building.hall_calls():
+        for floor, _ in building.calls_for(car.index):
             if floor in claimed:
                 continue
             behind = (
@@ -92,7 +95,7 @@ class NaivePolicy:
         floor = car.floor
         if car.phase == Phase.MOVING:
             wants_off = floor in car.calls
-            pick_up = building.hall_call(floor, sense) and building.has_room(car.index)
+            pick_up = building.call_for(car.index, floor, sense) and building.has_room(car.index)
             if wants_off or pick_up:
                 return OPEN[served(floor, building.floors, sense)]
         return MOVE[sense]

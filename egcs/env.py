@@ -11,10 +11,11 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 
+from egcs.assign import DISPATCHER
 from egcs.config import Config, fail, load_config, non_negative
 from egcs.masks import MASKS, Mask
 from egcs.metrics import summary
-from egcs.observations import OBSERVATIONS, GlobalState
+from egcs.observations import OBSERVATIONS, DispatcherObservation, GlobalState
 from egcs.rewards import REWARDS, CostFunction
 from egcs.sim import Action, BuildingView, Simulator, integer
 from egcs.traffic import Passengers, as_passengers, generate
@@ -40,12 +41,20 @@ class ElevatorEnv(ParallelEnv):
     float, a bool, 7) or an unknown agent raises ``ValueError``. A car missing from the
     dict idles.
 
+    Under destination control (``building.hall_calls: destination``) every arriving
+    passenger is assigned a car at once, by ``env.assigner`` (``etd``, ``nearest``), or
+    with ``assigner: agent`` by one more agent, ``dispatcher``: ``Discrete(n_cars)``, at
+    a decision point at every registration and nowhere else (its action is then required;
+    otherwise it is ignored), ``infos["dispatcher"]`` naming the passenger's ``origin``
+    and ``destination`` floors.
+
     ## Observations
     ``Dict(observation=Box(float32), action_mask=Box(0, 1, (5,), int8))``; the encoding is
     ``paper`` or ``group`` (see :mod:`egcs.observations`), the hall features as
     ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the mask ``legal`` or
     ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`). ``state()`` is the
-    whole building.
+    whole building. The ``dispatcher`` sees the registering passenger and the whole
+    building, with a mask of the cars it may choose (every car).
 
     ## Rewards
     One team reward, the same for every car: minus the cost the step added, times
@@ -107,9 +116,13 @@ class ElevatorEnv(ParallelEnv):
         self.render_mode = render_mode
         self.max_cycles = max_cycles
         self.trace = trace
-        self.possible_agents = [f"car_{i}" for i in range(self.config.n_cars)]
+        n = self.config.n_cars
+        self.cars = [f"car_{i}" for i in range(n)]
+        self._index = {agent: i for i, agent in enumerate(self.cars)}
+        dcs = self.config.building.hall_calls == "destination"
+        self.has_dispatcher = dcs and self.config.env.assigner == "agent"
+        self.possible_agents = self.cars + [DISPATCHER] * self.has_dispatcher
         self.agents: list[str] = []
-        self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
         observe = observation or self.config.observation
         observe_class = OBSERVATIONS[observe] if isinstance(observe, str) else observe
         self.observe = observe_class(self.config)
@@ -133,6 +146,16 @@ class ElevatorEnv(ParallelEnv):
             }
         )
         self._action_space = spaces.Discrete(N_ACTIONS)
+        if self.has_dispatcher:
+            self.observe_dispatcher = DispatcherObservation(self.config)
+            self._dispatcher_obs_space = spaces.Dict(
+                {
+                    "observation": self.observe_dispatcher.space,
+                    "action_mask": spaces.Box(0, 1, (n,), dtype=np.int8),
+                }
+            )
+            self._dispatcher_action_space = spaces.Discrete(n)
+            self._dispatcher_mask = np.ones(n, dtype=np.int8)  # every car serves every floor
         self._rng = np.random.default_rng()
         self.sim: Simulator | None = None
         self.building: BuildingView | None = None
@@ -145,10 +168,10 @@ class ElevatorEnv(ParallelEnv):
     # --- spaces -------------------------------------------------------------------
 
     def observation_space(self, agent: str) -> spaces.Dict:
-        return self._obs_space
+        return self._dispatcher_obs_space if agent == DISPATCHER else self._obs_space
 
     def action_space(self, agent: str) -> spaces.Discrete:
-        return self._action_space
+        return self._dispatcher_action_space if agent == DISPATCHER else self._action_space
 
     @property
     def state_space(self) -> spaces.Box:
@@ -173,8 +196,10 @@ class ElevatorEnv(ParallelEnv):
         self._start(seed, options)
         infos = {
             agent: {"time_s": self.sim.time, "deciding": self.sim.cars[i].deciding}
-            for i, agent in enumerate(self.possible_agents)
+            for i, agent in enumerate(self.cars)
         }
+        if self.has_dispatcher:
+            infos[DISPATCHER] = {"time_s": self.sim.time, "deciding": self._registering()}
         return self._observations(), infos
 
     def _start(self, seed: int | None, options: dict[str, Any] | None) -> None:
@@ -220,13 +245,14 @@ class ElevatorEnv(ParallelEnv):
         if not self.agents:
             raise ValueError("step: the episode has ended; call reset() first (got a step)")
         decided, illegal = self._act(self._validate(actions), self._masks)
+        assigned = self._assign(actions)
         reward, dt, terminated, truncated = self._advance()
         agents = self.agents
         obs = self._observations()
         rewards = dict.fromkeys(agents, reward)
         terminations = dict.fromkeys(agents, terminated)
         truncations = dict.fromkeys(agents, truncated)
-        infos = self._infos(dt, decided, illegal)
+        infos = self._infos(dt, decided, illegal, assigned)
         if self.discount_per_s is not None:
             discounted = -self.config.env.reward_scale * self.discounted_cost(sim)
             for info in infos.values():
@@ -244,14 +270,18 @@ class ElevatorEnv(ParallelEnv):
         """Play one episode for a dispatcher that reads :attr:`building` and returns the
         DESIGN.md §6 metrics: the same episode, records and metrics as ``reset`` and
         ``step`` give for the same actions, without building observations or infos.
-        ``act`` gets the action mask of every deciding car, by agent, and returns actions
+        ``act`` gets the action mask of every deciding agent, by agent, and returns actions
         (validated as ``step`` validates them)."""
         self._start(seed, options)
-        sim, agents, mask = self.sim, self.possible_agents, self.mask
+        sim, agents, mask = self.sim, self.cars, self.mask
         while True:
             masks = [mask(sim, i) if car.deciding else None for i, car in enumerate(sim.cars)]
             deciding = {agents[i]: m for i, m in enumerate(masks) if m is not None}
-            self._act(self._validate(act(deciding)), masks)
+            if self._registering():
+                deciding[DISPATCHER] = self._dispatcher_mask
+            actions = act(deciding)
+            self._act(self._validate(actions), masks)
+            self._assign(actions)
             _, _, terminated, truncated = self._advance()
             if terminated or truncated:
                 self.agents = []
@@ -303,10 +333,12 @@ class ElevatorEnv(ParallelEnv):
         """Each car's action as an int; a car left out idles. Anything but an integer in
         0..4 (a Python int, a NumPy integer or a 0-d integer array) raises, as
         ``Discrete(5).contains`` would refuse it (and a bool, which it would not)."""
-        chosen = [int(Action.IDLE)] * len(self.possible_agents)
+        chosen = [int(Action.IDLE)] * len(self.cars)
         for agent, action in actions.items():
             i = self._index.get(agent)
             if i is None:
+                if agent == DISPATCHER and self.has_dispatcher:
+                    continue  # see _assign
                 raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
             value = integer(action)
             if not 0 <= value < N_ACTIONS:
@@ -316,19 +348,47 @@ class ElevatorEnv(ParallelEnv):
             chosen[i] = value
         return chosen
 
+    def _registering(self) -> bool:
+        return self.has_dispatcher and self.sim.registering is not None
+
+    def _assign(self, actions: Mapping[str, Any]) -> bool:
+        """The dispatcher's car for the registering passenger, if one registers; return
+        whether it assigned one."""
+        if not self._registering():
+            return False
+        if DISPATCHER not in actions:
+            pid = self.sim.registering
+            raise ValueError(
+                f"actions[{DISPATCHER!r}]: passenger {pid} is registering and needs a car "
+                f"(got no action)"
+            )
+        action, n = actions[DISPATCHER], len(self.cars)
+        if not 0 <= integer(action) < n:
+            raise ValueError(
+                f"actions[{DISPATCHER!r}]: must be a car index in 0..{n - 1} (got {action!r})"
+            )
+        self.sim.assign(integer(action))
+        return True
+
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         sim = self.sim
         vectors = self.observe(sim)
         mask = self.mask
         self._masks = masks = np.array([mask(sim, i) for i in range(len(vectors))], dtype=np.int8)
-        return {
+        obs = {
             agent: {"observation": vectors[i], "action_mask": masks[i].copy()}
-            for i, agent in enumerate(self.possible_agents)
+            for i, agent in enumerate(self.cars)
         }
+        if self.has_dispatcher:
+            obs[DISPATCHER] = {
+                "observation": self.observe_dispatcher(sim),
+                "action_mask": self._dispatcher_mask.copy(),
+            }
+        return obs
 
-    def _infos(self, dt: float, decided: list[bool], illegal: list[bool]) -> dict:
+    def _infos(self, dt: float, decided: list[bool], illegal: list[bool], assigned: bool) -> dict:
         sim = self.sim
-        return {
+        infos = {
             agent: {
                 "dt": dt,
                 "time_s": sim.time,
@@ -336,8 +396,20 @@ class ElevatorEnv(ParallelEnv):
                 "deciding": sim.cars[i].deciding,
                 "illegal_action": illegal[i],
             }
-            for i, agent in enumerate(self.possible_agents)
+            for i, agent in enumerate(self.cars)
         }
+        if self.has_dispatcher:
+            pid = sim.registering
+            infos[DISPATCHER] = {
+                "dt": dt,
+                "time_s": sim.time,
+                "decision": assigned,
+                "deciding": pid is not None,
+                "illegal_action": False,
+                "origin": 0 if pid is None else sim.origin[pid],
+                "destination": 0 if pid is None else sim.destination[pid],
+            }
+        return infos
 
     def _require_sim(self) -> Simulator:
         if self.sim is None:

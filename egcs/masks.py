@@ -16,7 +16,8 @@ spends its learning on real choices:
   the shaft (where nothing else is allowed, the building's own mask applies).
 
 Masks read only what a car and the group know: the car's own state and riders' floors,
-and which hall buttons are lit.
+and which hall buttons are lit (under destination control, the calls of the passengers
+assigned to this car).
 """
 
 from __future__ import annotations
@@ -40,20 +41,24 @@ def constrained_mask(sim: Simulator, index: int) -> Mask:
     car = sim.cars[index]
     if not car.deciding:
         return legal
-    here, calls, queues = car.floor, car.calls, sim.queues
+    here, calls = car.floor, car.calls
+
+    def waiting(direction: Direction) -> int:  # whom this car may take here
+        return sim.waiting_for(index, here, direction)
+
     allowed = [False] * len(Action)
     if calls[here]:  # a rider wants off here: stop and open, serving our way
         allowed[OPEN[served(here, sim.floors, car.motion or car.direction)]] = True
     elif car.riders:
         if car.phase == Phase.MOVING:
             allowed[MOVE[car.motion]] = True
-            allowed[OPEN[car.motion]] = bool(queues[car.motion][here]) and sim.has_room(index)
+            allowed[OPEN[car.motion]] = bool(waiting(car.motion)) and sim.has_room(index)
         else:
             allowed[MOVE[_towards_riders(car.floor, car.direction, calls)]] = True
     else:
         # an empty car takes anyone: every passenger fits in it (car.capacity_kg)
-        allowed[Action.OPEN_UP] = bool(queues[Direction.UP][here])
-        allowed[Action.OPEN_DOWN] = bool(queues[Direction.DOWN][here])
+        allowed[Action.OPEN_UP] = bool(waiting(Direction.UP))
+        allowed[Action.OPEN_DOWN] = bool(waiting(Direction.DOWN))
         if car.phase == Phase.MOVING:
             allowed[MOVE[car.motion]] = True
         else:

@@ -214,4 +214,26 @@ class GlobalState:
         return state
 
 
+class DispatcherObservation:
+    """What the ``dispatcher`` agent sees (destination control, ``assigner: agent``): the
+    registering passenger, ``(origin - 1) / (F - 1)``, ``(destination - 1) / (F - 1)`` and
+    1 while one registers (all 0 otherwise), then the :class:`GlobalState`."""
+
+    def __init__(self, config: Config) -> None:
+        self.state = GlobalState(config)
+        self.span = config.building.floors - 1
+        low = np.concatenate([np.zeros(3, dtype=np.float32), self.state.space.low])
+        high = np.concatenate([np.ones(3, dtype=np.float32), self.state.space.high])
+        self.space = spaces.Box(low, high)
+
+    def __call__(self, sim: Simulator) -> np.ndarray:
+        pid = sim.registering
+        if pid is None:
+            passenger = [0.0, 0.0, 0.0]
+        else:
+            span = self.span
+            passenger = [(sim.origin[pid] - 1) / span, (sim.destination[pid] - 1) / span, 1.0]
+        return np.concatenate([np.array(passenger, dtype=np.float32), self.state(sim)])
+
+
 OBSERVATIONS = {"paper": PaperObservation, "group": GroupObservation}

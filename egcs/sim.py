@@ -257,6 +257,7 @@ class Simulator:
         self._next_arrival = 0
         self._queue: list[tuple[float, int, int, int, int]] = []
         self._seq = 0
+        self._view = BuildingView(self)  # what an assigner reads
 
     # --- reading the state ----------------------------------------------------------
 
@@ -659,7 +660,8 @@ class Simulator:
         elif self._assigner is None:
             self.registering = pid  # advance returns: the dispatcher agent assigns
         else:
-            self._register(pid, self._assigner(self, pid))
+            car = self._assigner(self._view, self.origin[pid], self.destination[pid])
+            self._register(pid, car)
 
     def assign(self, index: int) -> None:
         """``assigner: agent``: give the passenger who is registering (:attr:`registering`)
@@ -787,6 +789,7 @@ class BuildingView:
     def __init__(self, sim: Simulator) -> None:
         self._sim = sim
         self.hall_sensing = sim.config.env.hall_sensing
+        self.destination_control = sim.destination_control
         self.floors = sim.floors
         self.n_cars = len(sim.cars)
         self.capacity_kg = sim.capacity_kg
@@ -838,6 +841,43 @@ class BuildingView:
         return [
             (f, d) for d in (Direction.UP, Direction.DOWN) for f, q in enumerate(queues[d]) if q
         ]
+
+    @property
+    def registering(self) -> tuple[int, int] | None:
+        """``assigner: agent``: the registering passenger's ``(origin, destination)``."""
+        pid = self._sim.registering
+        return None if pid is None else (self._sim.origin[pid], self._sim.destination[pid])
+
+    def calls_for(self, index: int) -> list[tuple[int, Direction]]:
+        """The hall calls car ``index`` may serve, as ``(floor, direction)``: every lit
+        button, or under destination control the calls of the passengers assigned to it."""
+        if not self.destination_control:
+            return self.hall_calls()
+        pickups = self._sim.cars[index].pickups
+        return [
+            (f, d) for d in (Direction.UP, Direction.DOWN) for f, n in enumerate(pickups[d]) if n
+        ]
+
+    def call_for(self, index: int, floor: int, direction: Direction) -> bool:
+        """Whether car ``index`` may serve a call at ``floor`` going ``direction`` (one of
+        :meth:`calls_for`)."""
+        return self._sim.waiting_for(index, floor, direction) > 0
+
+    def assigned(self, index: int) -> list[tuple[int, int]]:
+        """Destination control: ``(origin, destination)`` of each passenger assigned to car
+        ``index`` who still waits, in arrival order per call."""
+        sim = self._sim
+        return [
+            (sim.origin[p], sim.destination[p])
+            for d in (Direction.UP, Direction.DOWN)
+            for queue in sim.queues[d]
+            for p in queue
+            if sim.car_of[p] == index
+        ]
+
+    def riders_bound(self, index: int) -> list[int]:
+        """How many of car ``index``'s riders are bound for each floor (index 1..F)."""
+        return list(self._sim.cars[index].calls)
 
     def waiting(self, floor: int, direction: Direction) -> int:
         """How many wait at this call (``hall_sensing: counts`` only)."""

@@ -78,7 +78,8 @@ def recount(sim, metrics: dict) -> dict[str, float]:
             assert r["total_s"] == r["alight_s"] - t
             total += r["total_s"]
         if r["status"] == "abandoned":
-            assert r["wait_s"] == sim.patience_s and r["car"] == ""
+            assert r["wait_s"] == sim.patience_s
+            assert (r["car"] != "") == sim.destination_control  # the car they were given
         inside += left - t
         waiting += boarded - t
         squared += (boarded - t) ** 2

@@ -40,6 +40,8 @@ buildings = st.fixed_dictionaries(
         "env.reward_scale": st.sampled_from([1.0, 0.01]),
         "env.action_mask": st.sampled_from(["legal", "constrained"]),
         "env.hall_sensing": st.sampled_from(["counts", "buttons"]),
+        "building.hall_calls": st.sampled_from(["conventional", "conventional", "destination"]),
+        "env.assigner": st.sampled_from(["etd", "nearest", "agent"]),
     }
 )
 
@@ -49,6 +51,8 @@ def configs(draw) -> tuple[dict, dict | None]:
     """A building and a day of a few minutes starting at a drawn ``traffic.start_s``, and
     None or a window of it as reset options (either key alone, or both)."""
     overrides = draw(buildings)
+    if overrides["building.hall_calls"] == "destination":
+        overrides["env.hall_sensing"] = "counts"  # destination panels count everyone
     start = draw(st.sampled_from([27000.0, 43210.5, 0.0]))
     length = 60.0 if overrides["car.door_time_s"] < 0.01 else 420.0  # tiny doors: short
     overrides.update({"traffic.start_s": start, "env.end_s": start + length})
@@ -59,8 +63,17 @@ def configs(draw) -> tuple[dict, dict | None]:
 
 
 def check_building(sim) -> None:
-    """Where each passenger is, by status, agrees with the queues and the cars."""
+    """Where each passenger is, by status, agrees with the queues and the cars (and, under
+    destination control, with each car's count of the passengers it was given)."""
     queued = {p for d in (Direction.UP, Direction.DOWN) for q in sim.queues[d] for p in q}
+    if sim.registering is not None:  # arrived, waiting for the dispatcher's car
+        assert sim.registering not in queued and sim.car_of[sim.registering] == -1
+        queued.add(sim.registering)
+    if sim.destination_control:
+        for car in sim.cars:
+            for d in (Direction.UP, Direction.DOWN):
+                given = [sum(sim.car_of[p] == car.index for p in q) for q in sim.queues[d]]
+                assert car.pickups[d] == given
     aboard = {p: car.index for car in sim.cars for p in car.riders}
     for p, status in enumerate(sim.status):
         assert (status == Status.WAITING) == (p in queued), p
@@ -92,11 +105,16 @@ def test_adversarial_policies_never_break_the_building(drawn, seed):
     for _ in range(200_000):  # the episode must end by itself long before this
         if not env.agents:
             break
-        actions = {a: int(rng.integers(5)) for a in env.possible_agents}
+        actions = {a: int(rng.integers(5)) for a in env.unwrapped.cars}
+        if infos.get("dispatcher", {}).get("deciding"):
+            actions["dispatcher"] = int(rng.integers(len(sim.cars)))
         before = sim.time
         obs_before, infos_before = obs, infos
         obs, rewards, terms, truncs, infos = env.step(actions)
         for a, action in actions.items():
+            if a == "dispatcher":
+                assert infos[a]["decision"] and not infos[a]["illegal_action"]
+                continue
             deciding = infos_before[a]["deciding"]
             allowed = bool(obs_before[a]["action_mask"][action]) if deciding else action == 0
             assert infos[a]["illegal_action"] == (not allowed)

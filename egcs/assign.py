@@ -1,0 +1,94 @@
+"""Destination control's assigners (DESIGN.md §9): the car a registering passenger is
+given, at once and for good. Each is called as ``assigner(building, origin, destination)``
+with the simulator's :class:`~egcs.sim.BuildingView` and the passenger's floors, and
+returns a car index; ties go to the lower index. No PettingZoo here.
+
+- ``nearest``: the car with the fewest floors to travel, along its collective route
+  through the stops it has committed to, before it reaches the passenger's floor.
+- ``etd`` (estimated time to destination, the usual destination-control benchmark): the
+  car that minimises the passenger's estimated time to destination plus the delay the
+  new stops add to everyone already in or assigned to that car (Smith & Peters' ETD),
+  with the estimates of :mod:`egcs.routes`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+
+from egcs.routes import MOVERS_PER_STOP, Stop, committed, floors_along, timeline
+from egcs.sim import BuildingView, CarView, Direction
+
+Assigner = Callable[[BuildingView, int, int], int]
+#: The agent that assigns passengers under ``env.assigner: agent`` (DESIGN.md §9).
+DISPATCHER = "dispatcher"
+
+
+def _call(origin: int, destination: int) -> tuple[Stop, Stop]:
+    """A passenger's pickup and drop-off as stops in their direction."""
+    sense = Direction.UP if destination > origin else Direction.DOWN
+    return Stop(origin, sense), Stop(destination, sense)
+
+
+def _pickups(building: BuildingView, index: int) -> set[Stop]:
+    return {Stop(*c) for c in building.calls_for(index)}
+
+
+def nearest(building: BuildingView, origin: int, destination: int) -> int:
+    """The car fewest floors away along its route."""
+    pickup, _ = _call(origin, destination)
+
+    def floors(car: CarView) -> int:
+        stops = committed(car, _pickups(building, car.index) | {pickup})
+        return floors_along(car, stops, pickup)
+
+    return min(range(building.n_cars), key=lambda i: (floors(building.car(i)), i))
+
+
+def etd_cost(building: BuildingView, car: CarView, pickup: Stop, drop: Stop) -> float:
+    """Seconds: the new passenger's estimated time to destination in ``car`` plus the
+    delay its two stops add to the drop-offs of the car's riders and assigned passengers
+    (each delayed drop-off counted once per passenger bound there)."""
+    bound = Counter(
+        {Stop(f, Direction.NONE): n for f, n in enumerate(building.riders_bound(car.index)) if n}
+    )
+    stops: set[Stop] = set()
+    for origin, destination in building.assigned(car.index):
+        sense = Direction.UP if destination > origin else Direction.DOWN
+        stops.add(Stop(origin, sense))
+        bound[Stop(destination, sense)] += 1
+    stops |= {s for s in bound if s.direction != Direction.NONE}
+    before = dict(timeline(building, car, committed(car, stops)))
+    after = list(timeline(building, car, committed(car, stops | {pickup, drop})))
+    at = dict(after)
+    order = [stop for stop, _ in after]
+    if order.index(drop) > order.index(pickup):
+        own = at[drop]
+    else:  # the route passes the drop-off floor first: ride there straight after pickup
+        cfg = building.config.car
+        dwell = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
+        own = at[pickup] + dwell + building.kinematics.stop_time(abs(drop.floor - pickup.floor))
+    delay = sum(n * (at[s] - before[s]) for s, n in bound.items())
+    return own + delay
+
+
+def etd(building: BuildingView, origin: int, destination: int) -> int:
+    """The car with the least :func:`etd_cost`."""
+    pickup, drop = _call(origin, destination)
+    return min(
+        range(building.n_cars),
+        key=lambda i: (etd_cost(building, building.car(i), pickup, drop), i),
+    )
+
+
+def assign_registering(building: BuildingView, actions: dict[str, int]) -> dict[str, int]:
+    """``actions`` with, while a passenger registers under ``assigner: agent``, the
+    ``dispatcher`` agent's car chosen by :func:`etd`: how a heuristic car dispatcher
+    plays that agent too (the same days as ``assigner: etd``)."""
+    if building.registering is not None:
+        actions[DISPATCHER] = etd(building, *building.registering)
+    return actions
+
+
+#: The heuristic assigners by ``env.assigner`` name.
+ASSIGNERS: dict[str, Assigner] = {"etd": etd, "nearest": nearest}

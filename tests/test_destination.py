@@ -1,0 +1,211 @@
+"""Destination control (DESIGN.md §9): assignment at registration, boarding only the
+assigned car, the dispatcher agent, and the heuristics and vector envs in this mode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import supersuit as ss
+from conftest import T0, make_config, recount
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+
+import egcs
+from baselines import make_policy, run_episode
+from egcs.assign import DISPATCHER, etd, etd_cost, nearest
+from egcs.cli import main
+from egcs.metrics import json_safe, records
+from egcs.routes import Stop
+from egcs.sim import Action, BuildingView, Direction, Simulator
+from egcs.traffic import Passengers
+
+IDLE, OU, OD, U, D = (int(a) for a in Action)
+DCS = {"building.hall_calls": "destination"}
+SMALL_DAY = {"traffic.profile": "uniform", "traffic.rate_per_s": 0.05, "traffic.duration_s": 600}
+
+
+def play(config, rows, plans: dict[int, list[int]], cars: list[int]) -> Simulator:
+    """Run ``rows`` with ``assigner: agent``: the k-th registering passenger gets car
+    ``cars[k]``; car i takes ``plans[i]`` in order at its decision points from T0 on
+    (IDLE before T0 and once its plan is spent)."""
+    sim = Simulator(config, Passengers.from_rows(rows), trace=True)
+    plans = {i: list(p) for i, p in plans.items()}
+    assignments = list(cars)
+    end = config.env.end_s
+    for _ in range(1000):
+        if sim.registering is not None:
+            sim.assign(assignments.pop(0))
+        for i in sim.deciding:
+            plan = plans.get(i, [])
+            sim.act(i, plan.pop(0) if plan and sim.time >= T0 else IDLE)
+        if sim.done or sim.time >= end:
+            return sim
+        sim.advance(end)
+    raise AssertionError("scripted run did not finish")
+
+
+def two_cars():
+    return make_config(building__cars=2, **{"building.hall_calls": "destination"}).replace(
+        {"env.assigner": "agent"}
+    )
+
+
+def test_a_passenger_boards_the_assigned_car_even_when_another_opens_first():
+    """P (1 -> 5 at T0) is given car 1. Car 0 opens up at the lobby at T0 and leaves
+    without them; car 1, idle, wakes at T0 + 10 (idle_max_s), opens and takes P: wait 10
+    s, doors until T0 + 25, then 4 floors at 5 s: alights at T0 + 45. Q (1 -> 3 at T0 +
+    12) is given car 0, whose doors are still open (T0 .. T0 + 15) with nobody of its own
+    waiting ahead: Q boards car 0 at once."""
+    rows = [(T0, 1, 5, 80.0), (T0 + 12.0, 1, 3, 70.0)]
+    sim = play(two_cars(), rows, {0: [OU, U, U, OU], 1: [IDLE, OU, U, U, U, U, OU]}, cars=[1, 0])
+    assert sim.car_of == [1, 0]
+    assert sim.board_s == [T0 + 10.0, T0 + 12.0]
+    assert sim.alight_s == [T0 + 45.0, T0 + 25.0]  # car 0: doors end T0 + 15, 2 floors up
+    assert [r["car"] for r in records(sim)] == [1, 0]
+    opened = [(t, c) for t, c, f, what, _ in sim.trace if what == "open" and f == 1]
+    assert opened[:2] == [(T0, 0), (T0 + 10.0, 1)]
+
+
+def test_a_full_assigned_car_leaves_its_passenger_waiting_for_its_next_trip():
+    """Two passengers given car 0, which holds one person: the first boards, the second
+    waits (car 1, open at the lobby too, never takes them) and boards on car 0's next
+    visit."""
+    cfg = two_cars().replace({"car.capacity_persons": 1})
+    rows = [(T0, 1, 2, 100.0), (T0 + 1.0, 1, 2, 100.0)]
+    plans = {0: [OU, U, OD, D, OU, U, OD], 1: [OU]}
+    sim = play(cfg, rows, plans, cars=[0, 0])
+    # car 0: doors T0..T0+15 (the second arrives and does not fit), up 5 s, doors at 2
+    # until T0 + 35, down 5 s, opens at the lobby at T0 + 40; car 1's doors there were
+    # open T0..T0+15 for nobody
+    assert sim.board_s == [T0, T0 + 40.0] and sim.car_of == [0, 0]
+
+
+def test_the_assigner_must_be_asked_before_time_moves_on():
+    sim = Simulator(two_cars(), Passengers.from_rows([(T0, 1, 5, 80.0)]))
+    while sim.registering is None:  # idle cars wake every idle_max_s until P registers
+        for i in sim.deciding:
+            sim.act(i, IDLE)
+        sim.advance(T0 + 100.0)
+    assert sim.registering == 0 and sim.time == T0 and not sim.deciding
+    with pytest.raises(ValueError, match="assign passenger 0 to a car first"):
+        sim.advance(T0 + 100.0)
+    with pytest.raises(ValueError, match=r"car must be an index in 0..1 \(got 2\)"):
+        sim.assign(2)
+    sim.assign(1)
+    with pytest.raises(ValueError, match="no passenger is registering"):
+        sim.assign(1)
+
+
+def test_etd_counts_the_delay_to_riders_and_nearest_counts_floors():
+    """At T0 + 20 car 0 is at its decision point at 2, carrying R (1 -> 8); car 1 rests at
+    8. For a passenger 4 -> 7, car 0 would stop at 4 (10 s away), dwell 15 s, reach 7 at
+    40 s and delay R by two door cycles (30 s): 70 s. Car 1 would come down 4 floors
+    (20 s), dwell, go up 3 (15 s): 50 s, delaying nobody. etd picks car 1, nearest the car
+    2 floors away."""
+    cfg = two_cars().replace({"car.start_floors": [1, 8]})
+    sim = Simulator(cfg, Passengers.from_rows([(T0, 1, 8, 80.0)]))
+    plan = [OU, U]
+    while sim.time < T0 + 20.0:
+        if sim.registering is not None:
+            sim.assign(0)
+        for i in sim.deciding:
+            sim.act(i, plan.pop(0) if i == 0 and sim.time >= T0 else IDLE)
+        sim.advance(T0 + 20.0)
+    view = BuildingView(sim)
+    car0, car1 = view.car(0), view.car(1)
+    assert (car0.floor, car0.deciding, car0.persons, car1.floor) == (2, True, 1, 8)
+    pickup, drop = Stop(4, Direction.UP), Stop(7, Direction.UP)
+    assert etd_cost(view, car0, pickup, drop) == 70.0
+    assert etd_cost(view, car1, pickup, drop) == 50.0
+    assert etd(view, 4, 7) == 1 and nearest(view, 4, 7) == 0
+
+
+def test_heuristic_cars_play_the_dispatcher_as_etd_would():
+    """collective under ``assigner: agent`` (its dispatcher choosing by etd) lives the same
+    day as under ``assigner: etd``."""
+    cfg = egcs.load_config("office_4car", {**DCS, "env.end_s": 36000.0})
+    days = []
+    for assigner in ("etd", "agent"):
+        env = egcs.parallel_env(cfg.replace({"env.assigner": assigner}))
+        metrics = run_episode(env, make_policy("collective", env), seed=2)
+        days.append((metrics, json_safe(records(env.sim))))  # NaN as None, to compare
+    (m_etd, r_etd), (m_agent, r_agent) = days
+    assert r_etd == r_agent and m_etd["delivered"] > 500
+
+
+def make(assigner: str, **kwargs):
+    overrides = {**SMALL_DAY, **DCS, "building.cars": 3, "env.assigner": assigner}
+    return egcs.parallel_env("paper", overrides=overrides, **kwargs)
+
+
+@pytest.mark.parametrize("assigner", ["etd", "agent"])
+def test_pettingzoo_apis_in_destination_mode(assigner):
+    parallel_api_test(make(assigner), num_cycles=400)
+    overrides = {**SMALL_DAY, **DCS, "building.cars": 3, "env.assigner": assigner}
+    api_test(egcs.env(config="paper", overrides=overrides), num_cycles=200)
+    parallel_seed_test(lambda: make(assigner))
+
+
+def test_the_dispatcher_agent_spaces_infos_and_errors():
+    env = make("agent")
+    assert env.possible_agents == ["car_0", "car_1", "car_2", DISPATCHER]
+    assert env.action_space(DISPATCHER).n == 3
+    assert env.observation_space(DISPATCHER) is env.observation_space(DISPATCHER)
+    obs, infos = env.reset(seed=0)
+    steps = 0
+    while not infos[DISPATCHER]["deciding"]:
+        obs, _, _, _, infos = env.step({})
+        steps += 1
+    pid = env.sim.registering
+    info = infos[DISPATCHER]
+    assert (info["origin"], info["destination"]) == (env.sim.origin[pid], env.sim.destination[pid])
+    assert obs[DISPATCHER]["observation"][2] == 1.0
+    assert obs[DISPATCHER]["action_mask"].tolist() == [1, 1, 1]
+    assert env.observation_space(DISPATCHER).contains(obs[DISPATCHER])
+    with pytest.raises(
+        ValueError, match=r"actions\['dispatcher'\]: must be a car index in 0..2 \(got 7\)"
+    ):
+        env.step({DISPATCHER: 7})
+    with pytest.raises(ValueError, match="needs a car"):
+        env.step({})
+    obs, _, _, _, infos = env.step({DISPATCHER: 2})
+    assert env.sim.car_of[pid] == 2 and infos[DISPATCHER]["decision"]
+    assert infos["car_0"]["dt"] == infos[DISPATCHER]["dt"]
+
+
+def test_supersuit_vector_envs_on_etd():
+    env = ss.pettingzoo_env_to_vec_env_v1(make("etd"))
+    vec = ss.concat_vec_envs_v1(env, 2, num_cpus=1, base_class="gymnasium")
+    obs, _ = vec.reset(seed=3)
+    assert obs["observation"].shape[0] == 6  # 3 cars × 2 buildings
+    for _ in range(50):
+        masks = obs["action_mask"]
+        actions = np.array([np.flatnonzero(m)[0] for m in masks])
+        obs, rewards, terms, truncs, infos = vec.step(actions)
+    assert np.isfinite(rewards).all()
+
+
+@pytest.mark.parametrize("assigner", ["etd", "nearest", "agent"])
+@pytest.mark.parametrize("policy", ["random", "naive", "collective", "eta"])
+def test_nobody_is_lost_and_the_reward_identity_holds(assigner, policy):
+    cfg = egcs.load_config("office_4car", {**DCS, "env.assigner": assigner})
+    cfg = cfg.replace(
+        {"traffic.start_s": 30600.0, "env.end_s": 32400.0, "traffic.patience_s": 120.0}
+    )
+    env = egcs.parallel_env(cfg)
+    m = run_episode(env, make_policy(policy, env, seed=1), seed=1)
+    assert m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"] > 100
+    waited = [r for r in records(env.sim) if r["status"] in ("waiting", "abandoned")]
+    assert all(r["car"] != "" for r in waited)  # everyone has their car from arrival on
+    assert m["episode_return"] == pytest.approx(-recount(env.sim, m)["system"], rel=1e-9)
+
+
+def test_simulate_in_destination_mode_and_bad_assigner(capsys):
+    args = ["simulate", "--config", "paper", "--set", "building.hall_calls=destination"]
+    assert main([*args, "--json"]) == 0
+    assert main([*args, "--set", "env.assigner=magic"]) == 2
+    err = capsys.readouterr().err
+    assert err == "error: env.assigner: must be one of etd, nearest, agent (got 'magic')\n"
+    assert main([*args, "--set", "env.hall_sensing=buttons"]) == 2
+    assert (
+        "env.hall_sensing: destination control registers every passenger" in capsys.readouterr().err
+    )
