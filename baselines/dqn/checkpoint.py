@@ -64,10 +64,22 @@ def load_model(path: str | Path) -> dict[str, Any]:
     return payload
 
 
+def check_car_agents(config: Config, where: str) -> None:
+    """The DQN learns the cars: refuse a building whose passengers wait for a
+    ``dispatcher`` agent (destination control with ``env.assigner: agent``)."""
+    if config.building.hall_calls == "destination" and config.env.assigner == "agent":
+        what = f"{where} learns the cars only: give the building an assigner, etd or nearest"
+        raise fail("env.assigner", what, "agent")
+
+
 def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
-    """Refuse a checkpoint trained for another building size, hall sensing, action mask or
-    observation layout."""
+    """Refuse a checkpoint trained for another building size, hall calls, hall sensing,
+    action mask or observation layout, or a building it cannot play alone."""
+    check_car_agents(config, where)
     trained = load_config(payload["config"])
+    if trained.building.hall_calls != config.building.hall_calls:
+        mine, theirs = trained.building.hall_calls, config.building.hall_calls
+        raise fail(where, f"trained with {mine} hall calls, this building has {theirs}", theirs)
     for key in ("hall_sensing", "action_mask"):
         mine, theirs = getattr(trained.env, key), getattr(config.env, key)
         if mine != theirs:

@@ -30,6 +30,7 @@ from baselines.dqn.checkpoint import (
     MODEL,
     STATE,
     STATE_FORMAT,
+    check_car_agents,
     save_atomic,
     versions,
 )
@@ -492,6 +493,7 @@ def train(
 ) -> Run:
     """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``."""
     hp.check()
+    check_car_agents(config, "egcs train")
     try:
         import matplotlib  # noqa: F401 - the learning curve needs it at every checkpoint
     except ModuleNotFoundError:
