@@ -192,3 +192,18 @@ def test_energy_by_hour_adds_up_to_the_episodes_energy(options):
     assert kwh.sum() == pytest.approx(metrics["energy_kwh"], rel=1e-12)
     first = 7 if options is None else 8  # the day starts at 07:30, the window at 08:20
     assert not kwh[:first].any() and (kwh[first : first + 2] > 0).all()
+
+
+def test_full_load_cruise_power_is_ashrae_90_1_peak_motor_power():
+    """ASHRAE 90.1 Appendix G, Table G3.1-16 (the baseline elevator): brake horsepower =
+    (car + rated load - counterweight, lb) x speed (ft/min) / 33,000 / mechanical
+    efficiency, and peak motor power = bhp x 746 W / motor efficiency. With our one drive
+    efficiency as the product of the two, a full car at rated speed going up draws the
+    same: on paper, 750 kg out of balance at 0.9 m/s, 8,277 W."""
+    m = model()  # paper: car 1000 kg, counterweight 1750 kg, capacity 1500 kg, η 0.8
+    speed_mps = 4.5 / 5.0
+    ours_w = m.per_metre_j(1500.0, +1, 0.0) * speed_mps
+    lb, fpm = 750.0 / 0.45359237, speed_mps / 0.3048 * 60.0
+    ashrae_w = lb * fpm / 33000.0 * 746.0 / 0.8  # mechanical x motor efficiency = 0.8
+    assert ours_w == pytest.approx(ashrae_w, rel=1e-3)  # 746 W is the rounded horsepower
+    assert ours_w == pytest.approx(8277.2, abs=0.1)
