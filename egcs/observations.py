@@ -7,11 +7,13 @@ called with the simulator to return one vector per car.
 ``paper`` (the seed paper's encoding, exactly; 3 + 3F floats):
     ``[capacity_kg, load_kg, floor]`` + car buttons (F) + up hall buttons (F) + down hall
     buttons (F). ``floor`` is the car's fractional position 1..F; buttons are 0/1 for
-    floors 1..F.
+    floors 1..F. Under destination control a car's hall buttons are its own passengers'
+    calls.
 
 ``group`` (normalised to [0, 1] except the clock's [-1, 1]; n(9 + F) + 4F + 2 floats,
-and 2F more under ``env.hall_sensing: counts``). The car's own block (9 + F), what the
-group knows of the halls, every other car's block, the clock:
+2F more under ``env.hall_sensing: counts`` and 2nF more under destination control). The
+car's own block (9 + F, or 9 + 3F with pickups), what the group knows of the halls, every
+other car's block, the clock:
     ======================  =====  ========================================================
     ``position``            1      (position - 1) / (F - 1)
     ``indicator_up/down``   2      the car's direction indicator
@@ -21,6 +23,10 @@ group knows of the halls, every other car's block, the clock:
     ``load``                1      load_kg / capacity_kg
     ``deciding``            1      1 at a decision point
     ``car_call_k``          F      a rider is bound for floor k (its committed stops)
+    ``pickup_up/down_k``    2F     destination control only: the passengers assigned to
+                                   this car waiting at floor k going up / down, in car
+                                   loads (≤ 1); their destinations become car calls as
+                                   they board
     ``hall_up_k``           F      the up button at floor k is lit
     ``hall_down_k``         F      the down button at floor k is lit
     ``hall_up_age_k``       F      how long floor k's up call has waited / 300 s (≤ 1): the
@@ -88,6 +94,14 @@ def car_buttons(sim: Simulator) -> np.ndarray:
     return np.minimum(np.array([car.calls[1:] for car in sim.cars], dtype=np.float64), 1.0)
 
 
+def car_pickups(sim: Simulator) -> np.ndarray:
+    """Destination control: how many of each car's passengers wait at each call, up then
+    down, floors 1..F (one row of 2F per car)."""
+    up, down = Direction.UP, Direction.DOWN
+    rows = [car.pickups[up][1:] + car.pickups[down][1:] for car in sim.cars]
+    return np.array(rows, dtype=np.float64)
+
+
 def clock(sim: Simulator) -> list[float]:
     angle = 2.0 * math.pi * (sim.time % DAY_S) / DAY_S
     return [math.sin(angle), math.cos(angle)]
@@ -111,6 +125,7 @@ class PaperObservation:
         self.space = spaces.Box(low, high, dtype=np.float32)
         self.capacity_kg = cap
         self.own = 3 + floors
+        self.destination_control = config.building.hall_calls == "destination"
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         cap = self.capacity_kg
@@ -119,7 +134,8 @@ class PaperObservation:
             [cap, min(car.load_kg, cap), sim.position(i)] for i, car in enumerate(sim.cars)
         ]
         out[:, 3 : self.own] = car_buttons(sim)
-        out[:, self.own :] = hall_sizes(sim) > 0
+        # a car's hall buttons: every lit one, or under destination control its own calls
+        out[:, self.own :] = (car_pickups(sim) if self.destination_control else hall_sizes(sim)) > 0
         return list(out)
 
 
@@ -136,7 +152,10 @@ class GroupObservation:
         if self.counts:
             halls += ("hall_up_count", "hall_down_count")
         self.car_load = car_load_persons(config)
+        self.destination_control = config.building.hall_calls == "destination"
         block = [*self.OWN, *(f"car_call_{k}" for k in range(1, floors + 1))]
+        if self.destination_control:
+            block += [f"pickup_{d}_{k}" for d in ("up", "down") for k in range(1, floors + 1)]
         self.layout = (
             block
             + [f"{name}_{k}" for name in halls for k in range(1, floors + 1)]
@@ -149,13 +168,14 @@ class GroupObservation:
         self.capacity_kg = config.car.capacity_kg
         self.door_time_s = config.car.door_time_s
         self.span = floors - 1
-        self.own = len(self.OWN) + floors  # own features and car buttons
+        self.own = len(block)  # own features, car buttons and (destination control) pickups
         self.hall = self.own + len(halls) * floors
         # others[i] lists the other cars in index order after car i
         self.others = (np.arange(n)[:, None] + np.arange(1, n)[None, :]) % n
 
     def cars(self, sim: Simulator) -> np.ndarray:
-        """Each car's own features followed by its car buttons (one row per car)."""
+        """Each car's own features followed by its car buttons and, under destination control,
+        its pickups (one row per car)."""
         t, span, door, cap = sim.time, self.span, self.door_time_s, self.capacity_kg
         rows = np.empty((len(sim.cars), self.own))
         rows[:, : len(self.OWN)] = [
@@ -172,7 +192,10 @@ class GroupObservation:
             )
             for i, car in enumerate(sim.cars)
         ]
-        rows[:, len(self.OWN) :] = car_buttons(sim)
+        buttons = len(self.OWN) + sim.floors
+        rows[:, len(self.OWN) : buttons] = car_buttons(sim)
+        if self.destination_control:
+            rows[:, buttons:] = self.count(car_pickups(sim))
         return rows
 
     def halls(self, sim: Simulator) -> np.ndarray:
@@ -180,8 +203,12 @@ class GroupObservation:
         sizes = hall_sizes(sim)
         features = [sizes > 0, hall_ages(sim, sizes)]
         if self.counts:
-            features.append(np.minimum(sizes / self.car_load, 1.0))
+            features.append(self.count(sizes))
         return np.concatenate(features)
+
+    def count(self, persons: np.ndarray) -> np.ndarray:
+        """Head counts in car loads, capped at 1."""
+        return np.minimum(persons / self.car_load, 1.0)
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
