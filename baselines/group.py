@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from egcs.assign import assign_registering
+from baselines.policy import assign_registering
 from egcs.masks import obey
 from egcs.routes import OPPOSITE, Stop, committed, floors_along, timeline
 from egcs.sim import (

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from egcs.assign import assign_registering
+from baselines.policy import assign_registering
 from egcs.masks import obey
 from egcs.sim import MOVE, OPEN, Action, BuildingView, CarView, Direction, Phase, served
 
@@ -72,11 +72,15 @@ class NaivePolicy:
     def _nearest_call(self, building: BuildingView, car: CarView) -> int | None:
         """The nearest floor with a hall call for this car that no other empty car has claimed;
         ties go to the floor ahead of a moving car, then to the lower floor."""
-        claimed = {
-            floor
-            for other, floor in self.claims.items()
-            if other != car.index and building.persons(other) == 0
-        }
+        claimed = (
+            set()
+            if building.destination_control
+            else {  # there, each call is one car's
+                floor
+                for other, floor in self.claims.items()
+                if other != car.index and building.persons(other) == 0
+            }
+        )
         best = None
         for floor, _ in building.calls_for(car.index):
             if floor in claimed:

@@ -66,6 +66,17 @@ def _eta(env: Any, seed: int | None) -> Policy:
     return EtaPolicy(env, seed)
 
 
+def assign_registering(building: Any, actions: dict[str, int]) -> dict[str, int]:
+    """``actions`` and, while a passenger registers under ``assigner: agent``, the
+    ``dispatcher`` agent's car chosen by :func:`egcs.assign.etd`: how a heuristic car
+    dispatcher plays that agent too (the same days as ``assigner: etd``)."""
+    if building.registering is None:
+        return actions
+    from egcs.assign import DISPATCHER, etd
+
+    return {**actions, DISPATCHER: etd(building, *building.registering)}
+
+
 #: Policy names and how to build each (imports stay lazy).
 FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective, "eta": _eta}
 

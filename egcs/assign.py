@@ -3,6 +3,10 @@ given, at once and for good. Each is called as ``assigner(building, origin, dest
 with the simulator's :class:`~egcs.sim.BuildingView` and the passenger's floors, and
 returns a car index; ties go to the lower index. No PettingZoo here.
 
+Both skip a car whose passengers already waiting at the same call fill it (a car load:
+its person capacity, or its weight capacity in nominal passengers), unless every car's do,
+as destination systems cap what they give one car per trip.
+
 - ``nearest``: the car with the fewest floors to travel, along its collective route
   through the stops it has committed to, before it reaches the passenger's floor.
 - ``etd`` (estimated time to destination, the usual destination-control benchmark): the
@@ -17,7 +21,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from egcs.routes import MOVERS_PER_STOP, Stop, committed, floors_along, timeline
-from egcs.sim import BuildingView, CarView, Direction
+from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, CarView, Direction, heading_to
 
 Assigner = Callable[[BuildingView, int, int], int]
 #: The agent that assigns passengers under ``env.assigner: agent`` (DESIGN.md §9).
@@ -26,8 +30,20 @@ DISPATCHER = "dispatcher"
 
 def _call(origin: int, destination: int) -> tuple[Stop, Stop]:
     """A passenger's pickup and drop-off as stops in their direction."""
-    sense = Direction.UP if destination > origin else Direction.DOWN
+    sense = heading_to(origin, destination)
     return Stop(origin, sense), Stop(destination, sense)
+
+
+def _open_cars(building: BuildingView, pickup: Stop) -> list[int]:
+    """The cars whose passengers waiting at ``pickup`` do not fill them yet (all cars if
+    every one is full there)."""
+    load = min(building.capacity_persons, building.capacity_kg / NOMINAL_PASSENGER_KG)
+
+    def given(index: int) -> int:
+        return sum(_call(o, d)[0] == pickup for o, d in building.assigned(index))
+
+    cars = [i for i in range(building.n_cars) if given(i) < load]
+    return cars or list(range(building.n_cars))
 
 
 def _pickups(building: BuildingView, index: int) -> set[Stop]:
@@ -42,7 +58,7 @@ def nearest(building: BuildingView, origin: int, destination: int) -> int:
         stops = committed(car, _pickups(building, car.index) | {pickup})
         return floors_along(car, stops, pickup)
 
-    return min(range(building.n_cars), key=lambda i: (floors(building.car(i)), i))
+    return min(_open_cars(building, pickup), key=lambda i: (floors(building.car(i)), i))
 
 
 def etd_cost(building: BuildingView, car: CarView, pickup: Stop, drop: Stop) -> float:
@@ -54,9 +70,9 @@ def etd_cost(building: BuildingView, car: CarView, pickup: Stop, drop: Stop) -> 
     )
     stops: set[Stop] = set()
     for origin, destination in building.assigned(car.index):
-        sense = Direction.UP if destination > origin else Direction.DOWN
-        stops.add(Stop(origin, sense))
-        bound[Stop(destination, sense)] += 1
+        their_pickup, their_drop = _call(origin, destination)
+        stops.add(their_pickup)
+        bound[their_drop] += 1
     stops |= {s for s in bound if s.direction != Direction.NONE}
     before = dict(timeline(building, car, committed(car, stops)))
     after = list(timeline(building, car, committed(car, stops | {pickup, drop})))
@@ -76,18 +92,9 @@ def etd(building: BuildingView, origin: int, destination: int) -> int:
     """The car with the least :func:`etd_cost`."""
     pickup, drop = _call(origin, destination)
     return min(
-        range(building.n_cars),
+        _open_cars(building, pickup),
         key=lambda i: (etd_cost(building, building.car(i), pickup, drop), i),
     )
-
-
-def assign_registering(building: BuildingView, actions: dict[str, int]) -> dict[str, int]:
-    """``actions`` with, while a passenger registers under ``assigner: agent``, the
-    ``dispatcher`` agent's car chosen by :func:`etd`: how a heuristic car dispatcher
-    plays that agent too (the same days as ``assigner: etd``)."""
-    if building.registering is not None:
-        actions[DISPATCHER] = etd(building, *building.registering)
-    return actions
 
 
 #: The heuristic assigners by ``env.assigner`` name.

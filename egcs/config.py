@@ -346,6 +346,9 @@ def _check_consistency(cfg: Config) -> None:
                 raise fail(f"car.{key}", "is required by trapezoid kinematics", None)
     if e.end_s <= t.start_s:
         raise fail("env.end_s", f"must be greater than traffic.start_s = {t.start_s:g}", e.end_s)
+    if b.hall_calls == "conventional" and e.assigner != "etd":
+        what = "assigns passengers to cars only under building.hall_calls: destination"
+        raise fail("env.assigner", what, e.assigner)
     if b.hall_calls == "destination" and e.hall_sensing != "counts":
         what = "destination control registers every passenger: it needs counts"
         raise fail("env.hall_sensing", what, e.hall_sensing)

@@ -45,8 +45,8 @@ class ElevatorEnv(ParallelEnv):
     passenger is assigned a car at once, by ``env.assigner`` (``etd``, ``nearest``), or
     with ``assigner: agent`` by one more agent, ``dispatcher``: ``Discrete(n_cars)``, at
     a decision point at every registration and nowhere else (its action is then required;
-    otherwise it is ignored), ``infos["dispatcher"]`` naming the passenger's ``origin``
-    and ``destination`` floors.
+    otherwise it is ignored, and flagged unless 0, as a busy car's), ``infos
+    ["dispatcher"]`` naming the passenger's ``origin`` and ``destination`` floors.
 
     ## Observations
     ``Dict(observation=Box(float32), action_mask=Box(0, 1, (5,), int8))``; the encoding is
@@ -54,7 +54,8 @@ class ElevatorEnv(ParallelEnv):
     ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the mask ``legal`` or
     ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`). ``state()`` is the
     whole building. The ``dispatcher`` sees the registering passenger and the whole
-    building, with a mask of the cars it may choose (every car).
+    building, with a mask of the cars it may choose (every car while someone registers,
+    only the first otherwise).
 
     ## Rewards
     One team reward, the same for every car: minus the cost the step added, times
@@ -155,7 +156,10 @@ class ElevatorEnv(ParallelEnv):
                 }
             )
             self._dispatcher_action_space = spaces.Discrete(n)
-            self._dispatcher_mask = np.ones(n, dtype=np.int8)  # every car serves every floor
+            # while someone registers every car may take them (each serves every floor);
+            # otherwise, as for a busy car, only the first action, which is ignored
+            self._assigning_mask = np.ones(n, dtype=np.int8)
+            self._idle_mask = np.eye(1, n, dtype=np.int8)[0]
         self._rng = np.random.default_rng()
         self.sim: Simulator | None = None
         self.building: BuildingView | None = None
@@ -199,7 +203,7 @@ class ElevatorEnv(ParallelEnv):
             for i, agent in enumerate(self.cars)
         }
         if self.has_dispatcher:
-            infos[DISPATCHER] = {"time_s": self.sim.time, "deciding": self._registering()}
+            infos[DISPATCHER] = {"time_s": self.sim.time, **self._dispatcher_state()}
         return self._observations(), infos
 
     def _start(self, seed: int | None, options: dict[str, Any] | None) -> None:
@@ -244,15 +248,16 @@ class ElevatorEnv(ParallelEnv):
         sim = self._require_sim()
         if not self.agents:
             raise ValueError("step: the episode has ended; call reset() first (got a step)")
-        decided, illegal = self._act(self._validate(actions), self._masks)
-        assigned = self._assign(actions)
+        chosen, dispatcher = self._validate(actions)
+        decided, illegal = self._act(chosen, self._masks)
+        dispatched = self._assign(dispatcher)
         reward, dt, terminated, truncated = self._advance()
         agents = self.agents
         obs = self._observations()
         rewards = dict.fromkeys(agents, reward)
         terminations = dict.fromkeys(agents, terminated)
         truncations = dict.fromkeys(agents, truncated)
-        infos = self._infos(dt, decided, illegal, assigned)
+        infos = self._infos(dt, decided, illegal, dispatched)
         if self.discount_per_s is not None:
             discounted = -self.config.env.reward_scale * self.discounted_cost(sim)
             for info in infos.values():
@@ -278,10 +283,10 @@ class ElevatorEnv(ParallelEnv):
             masks = [mask(sim, i) if car.deciding else None for i, car in enumerate(sim.cars)]
             deciding = {agents[i]: m for i, m in enumerate(masks) if m is not None}
             if self._registering():
-                deciding[DISPATCHER] = self._dispatcher_mask
-            actions = act(deciding)
-            self._act(self._validate(actions), masks)
-            self._assign(actions)
+                deciding[DISPATCHER] = self._assigning_mask
+            chosen, dispatcher = self._validate(act(deciding))
+            self._act(chosen, masks)
+            self._assign(dispatcher)
             _, _, terminated, truncated = self._advance()
             if terminated or truncated:
                 self.agents = []
@@ -329,46 +334,63 @@ class ElevatorEnv(ParallelEnv):
         )
         return reward, dt, terminated, truncated
 
-    def _validate(self, actions: Mapping[str, Any]) -> list[int]:
-        """Each car's action as an int; a car left out idles. Anything but an integer in
-        0..4 (a Python int, a NumPy integer or a 0-d integer array) raises, as
-        ``Discrete(5).contains`` would refuse it (and a bool, which it would not)."""
+    def _validate(self, actions: Mapping[str, Any]) -> tuple[list[int], int | None]:
+        """Each car's action as an int (a car left out idles) and the dispatcher's (None
+        if it gave none), before anything is applied. Anything but an integer in the
+        agent's space (a Python int, a NumPy integer or a 0-d integer array; not a bool)
+        raises, as ``Discrete.contains`` would refuse it; so does a registration left
+        without a car."""
         chosen = [int(Action.IDLE)] * len(self.cars)
+        dispatcher = None
         for agent, action in actions.items():
             i = self._index.get(agent)
-            if i is None:
-                if agent == DISPATCHER and self.has_dispatcher:
-                    continue  # see _assign
-                raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
             value = integer(action)
-            if not 0 <= value < N_ACTIONS:
-                raise ValueError(
-                    f"actions[{agent!r}]: must be an integer in 0..{N_ACTIONS - 1} (got {action!r})"
-                )
-            chosen[i] = value
-        return chosen
-
-    def _registering(self) -> bool:
-        return self.has_dispatcher and self.sim.registering is not None
-
-    def _assign(self, actions: Mapping[str, Any]) -> bool:
-        """The dispatcher's car for the registering passenger, if one registers; return
-        whether it assigned one."""
-        if not self._registering():
-            return False
-        if DISPATCHER not in actions:
+            if i is not None:
+                if not 0 <= value < N_ACTIONS:
+                    raise ValueError(
+                        f"actions[{agent!r}]: must be an integer in 0..{N_ACTIONS - 1} "
+                        f"(got {action!r})"
+                    )
+                chosen[i] = value
+            elif agent == DISPATCHER and self.has_dispatcher:
+                n = len(self.cars)
+                if not 0 <= value < n:
+                    raise ValueError(
+                        f"actions[{agent!r}]: must be a car index in 0..{n - 1} (got {action!r})"
+                    )
+                dispatcher = value
+            else:
+                raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
+        if dispatcher is None and self._registering():
             pid = self.sim.registering
             raise ValueError(
                 f"actions[{DISPATCHER!r}]: passenger {pid} is registering and needs a car "
                 f"(got no action)"
             )
-        action, n = actions[DISPATCHER], len(self.cars)
-        if not 0 <= integer(action) < n:
-            raise ValueError(
-                f"actions[{DISPATCHER!r}]: must be a car index in 0..{n - 1} (got {action!r})"
-            )
-        self.sim.assign(integer(action))
-        return True
+        return chosen, dispatcher
+
+    def _registering(self) -> bool:
+        return self.has_dispatcher and self.sim.registering is not None
+
+    def _assign(self, car: int | None) -> tuple[bool, bool]:
+        """Give the registering passenger the dispatcher's ``car``; return whether it
+        assigned one and whether its action was illegal (any but the first while nobody
+        registers, which is ignored)."""
+        if self._registering():
+            self.sim.assign(car)
+            return True, False
+        return False, car not in (None, 0)
+
+    def _dispatcher_state(self) -> dict[str, Any]:
+        """The dispatcher's state infos: whether it decides now, and the floors of the
+        passenger it assigns (0 when nobody registers)."""
+        sim = self.sim
+        pid = sim.registering if self.has_dispatcher else None
+        return {
+            "deciding": pid is not None,
+            "origin": 0 if pid is None else sim.origin[pid],
+            "destination": 0 if pid is None else sim.destination[pid],
+        }
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         sim = self.sim
@@ -380,13 +402,16 @@ class ElevatorEnv(ParallelEnv):
             for i, agent in enumerate(self.cars)
         }
         if self.has_dispatcher:
+            mask = self._assigning_mask if self._registering() else self._idle_mask
             obs[DISPATCHER] = {
                 "observation": self.observe_dispatcher(sim),
-                "action_mask": self._dispatcher_mask.copy(),
+                "action_mask": mask.copy(),
             }
         return obs
 
-    def _infos(self, dt: float, decided: list[bool], illegal: list[bool], assigned: bool) -> dict:
+    def _infos(
+        self, dt: float, decided: list[bool], illegal: list[bool], dispatched: tuple[bool, bool]
+    ) -> dict:
         sim = self.sim
         infos = {
             agent: {
@@ -399,15 +424,13 @@ class ElevatorEnv(ParallelEnv):
             for i, agent in enumerate(self.cars)
         }
         if self.has_dispatcher:
-            pid = sim.registering
+            assigned, illegal_car = dispatched
             infos[DISPATCHER] = {
                 "dt": dt,
                 "time_s": sim.time,
                 "decision": assigned,
-                "deciding": pid is not None,
-                "illegal_action": False,
-                "origin": 0 if pid is None else sim.origin[pid],
-                "destination": 0 if pid is None else sim.destination[pid],
+                "illegal_action": illegal_car,
+                **self._dispatcher_state(),
             }
         return infos
 

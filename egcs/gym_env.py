@@ -33,6 +33,11 @@ class ElevatorGymEnv(gymnasium.Env):
             raise ConfigError(
                 f"building.cars: the Gymnasium view needs one car (got {self.env.config.n_cars})"
             )
+        if self.env.has_dispatcher:
+            raise ConfigError(
+                "env.assigner: the Gymnasium view has one agent, the car; give destination "
+                "control a heuristic assigner, etd or nearest (got 'agent')"
+            )
         self.agent = self.env.possible_agents[0]
         self.observation_space = self.env.observation_space(self.agent)
         self.action_space = self.env.action_space(self.agent)

@@ -36,8 +36,9 @@ other car's block, the clock:
     ``hall_up_count_k``     F      ``counts`` only: how many wait, in car loads (≤ 1; a car
                                    load is the persons a car holds, 75 kg each by weight)
     ``hall_down_count_k``   F      the same for down
-    ``other_j_*``        (n-1)(9+F) the other cars' own blocks, in index order after this
-                                   one (``other_1_position`` … ``other_1_car_call_F``)
+    ``other_j_*``        (n-1)(9+F) the other cars' own blocks (9 + 3F each with pickups),
+                                   in index order after this one (``other_1_position`` …
+                                   ``other_1_car_call_F``)
     ``clock_sin/cos``       2      time of day on the 24-hour circle
     ======================  =====  ========================================================
 """

@@ -71,6 +71,11 @@ OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
 MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
 
 
+def heading_to(origin: int, destination: int) -> Direction:
+    """The direction of a trip from floor ``origin`` to floor ``destination``."""
+    return Direction.UP if destination > origin else Direction.DOWN
+
+
 def served(floor: int, floors: int, sense: Direction) -> Direction:
     """The direction a stop at ``floor`` serves for a car going ``sense``: a stop at the top
     floor serves down, at the bottom up (DESIGN.md §2); elsewhere ``sense`` (up if none)."""
@@ -197,6 +202,7 @@ class Simulator:
             self._assigner = ASSIGNERS[config.env.assigner]
         #: ``assigner: agent``: the passenger who has just registered and awaits a car
         self.registering: int | None = None
+        self._wake_when_time_moves = False
         self.time = float(config.traffic.start_s if start_s is None else start_s)
         self.start_s = self.time
         passengers.check(config, start_s=self.time)
@@ -531,6 +537,9 @@ class Simulator:
                 t = t_arrival
             else:
                 break  # nothing left to happen
+            if t > self.time and self._wake_when_time_moves:
+                self._wake_when_time_moves = False
+                self._wake_idle()
             if t > until or (t > self.time and self.n_deciding):
                 break
             if t == t_arrival:
@@ -554,6 +563,9 @@ class Simulator:
                 self._clock(t)
                 self._abandon(a)
             self.events += 1
+        if self._wake_when_time_moves:
+            self._wake_when_time_moves = False
+            self._wake_idle()
         if self.n_finished < self._stop_after and not self.n_deciding:
             self._clock(until)  # nothing more happens before ``until``
         return self.time - start
@@ -672,14 +684,18 @@ class Simulator:
         if not 0 <= integer(index) < n:
             raise ValueError(f"assign: car must be an index in 0..{n - 1} (got {index!r})")
         self.registering = None
-        self._register(pid, int(index))
+        self._register(pid, int(index), wake=False)
+        # idle cars wake once every registration of this instant is assigned, as they
+        # would under a heuristic assigner (a decision step per instant, not per arrival)
+        self._wake_when_time_moves = True
 
-    def _register(self, pid: int, assigned: int | None) -> None:
+    def _register(self, pid: int, assigned: int | None, wake: bool = True) -> None:
         """Passenger ``pid`` joins the hall (for car ``assigned`` under destination control):
         they board at once a car whose doors are open here for their direction with room
-        and nobody it takes waiting ahead of them; else they wait, lighting the call."""
+        and nobody it takes waiting ahead of them; else they wait, lighting the call. Idle
+        cars wake (if ``wake``) unless nothing the group sees has changed."""
         floor = self.origin[pid]
-        sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
+        sense = heading_to(floor, self.destination[pid])
         queue = self.queues[sense][floor]
         if assigned is not None:
             self.car_of[pid] = assigned
@@ -708,11 +724,12 @@ class Simulator:
                 self._push(self.time + self.patience_s, _PATIENCE, pid, 0)
             if not seen:
                 return  # joins a lit call: under buttons nothing the group sees changes
-        self._wake_idle()
+        if wake:
+            self._wake_idle()
 
     def _abandon(self, pid: int) -> None:
         floor = self.origin[pid]
-        sense = Direction.UP if self.destination[pid] > floor else Direction.DOWN
+        sense = heading_to(floor, self.destination[pid])
         self.queues[sense][floor].remove(pid)
         if self.car_of[pid] >= 0:  # destination control: no longer the car's to pick up
             self.cars[self.car_of[pid]].pickups[sense][floor] -= 1
@@ -892,13 +909,6 @@ class BuildingView:
         """How long this call has waited (0 if the button is dark): with ``counts`` the
         oldest waiter's wait, with ``buttons`` the time since the button was registered."""
         return call_age_s(self._sim, floor, direction)
-
-    def waiting_for(self, index: int, floor: int, direction: Direction) -> int:
-        """How many car ``index`` could take at ``floor`` going ``direction``: everyone
-        waiting there, or under destination control those assigned to it."""
-        if self.destination_control:
-            return self.cars[index].pickups[direction][floor]
-        return len(self.queues[direction][floor])
 
     def has_room(self, index: int) -> bool:
         """Whether one more nominal passenger fits in car ``index``."""

@@ -173,15 +173,23 @@ def test_the_dispatcher_agent_spaces_infos_and_errors():
 
 
 def test_supersuit_vector_envs_on_etd():
-    env = ss.pettingzoo_env_to_vec_env_v1(make("etd"))
-    vec = ss.concat_vec_envs_v1(env, 2, num_cpus=1, base_class="gymnasium")
+    """Every car a sub-env: the vector env plays the same day as the env itself."""
+    vec = ss.concat_vec_envs_v1(
+        ss.pettingzoo_env_to_vec_env_v1(make("etd")), 1, num_cpus=1, base_class="gymnasium"
+    )
+    env = make("etd")
     obs, _ = vec.reset(seed=3)
-    assert obs["observation"].shape[0] == 6  # 3 cars × 2 buildings
-    for _ in range(50):
-        masks = obs["action_mask"]
-        actions = np.array([np.flatnonzero(m)[0] for m in masks])
+    direct, _ = env.reset(seed=3)
+    assert obs["observation"].shape[0] == 3  # 3 cars
+    for _ in range(200):
+        actions = np.array([np.flatnonzero(m)[-1] for m in obs["action_mask"]])
         obs, rewards, terms, truncs, infos = vec.step(actions)
-    assert np.isfinite(rewards).all()
+        direct, r, *_ = env.step({f"car_{i}": int(a) for i, a in enumerate(actions)})
+        assert np.array_equal(
+            obs["observation"], np.stack([direct[a]["observation"] for a in env.agents])
+        )
+        assert rewards.tolist() == pytest.approx([r["car_0"]] * 3)
+    assert env.sim.car_of.count(-1) < len(env.sim.car_of)  # passengers were assigned
 
 
 @pytest.mark.parametrize("assigner", ["etd", "nearest", "agent"])
@@ -234,3 +242,105 @@ def test_each_car_sees_its_own_pickups_in_its_block():
     obs, *_ = paper.step({DISPATCHER: 1})
     hall_up_1 = paper.observe.layout.index("hall_up_1")
     assert [obs[a]["observation"][hall_up_1] for a in ("car_0", "car_1")] == [0.0, 1.0]
+
+
+def test_passengers_registering_together_give_the_cars_one_decision():
+    """Four passengers arrive at T0 with both cars idle: four dispatcher steps, each taking
+    no time, then one step where the woken cars decide, then the clock moves."""
+    env = egcs.parallel_env(two_cars())
+    rows = [(T0, 1, 5, 80.0), (T0, 2, 6, 80.0), (T0, 3, 7, 80.0), (T0, 4, 8, 80.0)]
+    obs, infos = env.reset(options={"passengers": rows})
+    while not infos[DISPATCHER]["deciding"]:
+        obs, *_, infos = env.step({})
+    assert env.sim.time == T0
+    for k in range(4):
+        assert infos[DISPATCHER]["deciding"] and not infos["car_0"]["deciding"], k
+        obs, *_, infos = env.step({DISPATCHER: k % 2})
+        assert infos[DISPATCHER]["dt"] == 0.0
+    assert infos["car_0"]["deciding"] and infos["car_1"]["deciding"]
+    assert not infos[DISPATCHER]["deciding"]
+    obs, *_, infos = env.step({})  # both idle: the clock moves
+    assert infos["car_0"]["dt"] > 0.0 and env.sim.car_of == [0, 1, 0, 1]
+
+
+def test_a_refused_step_applies_nothing_and_dispatcher_actions_are_checked_always():
+    env = make("agent")
+    obs, infos = env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions\['dispatcher'\]: must be a car index"):
+        env.step({DISPATCHER: 99})  # outside the space even while nobody registers
+    with pytest.raises(ValueError, match=r"must be a car index in 0..2 \(got True\)"):
+        env.step({DISPATCHER: True})
+    assert obs[DISPATCHER]["action_mask"].tolist() == [1, 0, 0]  # nobody registers yet
+    obs, _, _, _, infos = env.step({DISPATCHER: 1})  # ignored, and flagged as a busy car's
+    assert infos[DISPATCHER]["illegal_action"] and not infos[DISPATCHER]["decision"]
+    while not infos[DISPATCHER]["deciding"]:
+        obs, *_, infos = env.step({})
+    before = (env.sim.time, env.sim.decisions, [c.phase for c in env.sim.cars])
+    with pytest.raises(ValueError, match="needs a car"):
+        env.step({"car_0": OU})
+    assert (env.sim.time, env.sim.decisions, [c.phase for c in env.sim.cars]) == before
+
+
+def test_naive_cars_each_fetch_their_own_passengers_from_one_floor():
+    """p and q (5 -> 1) arrive together and are given cars 0 and 1, both idle at the
+    lobby: each car goes up 4 floors (20 s) for its own passenger (neither waits for the
+    other car's claim on the floor)."""
+    rows = [(T0, 5, 1, 80.0), (T0, 5, 1, 80.0)]
+    env = egcs.parallel_env(two_cars())
+    naive, cars = make_policy("naive", env), [0, 1]
+
+    class Scripted:  # naive cars, the dispatcher giving the k-th passenger cars[k]
+        needs_observations = False
+
+        def reset(self, seed=None):
+            naive.reset(seed)
+
+        def act(self, obs, infos):
+            actions = naive.act(obs, infos)
+            return {**actions, DISPATCHER: cars.pop(0)} if DISPATCHER in actions else actions
+
+    run_episode(env, Scripted(), options={"passengers": rows})
+    sim = env.sim
+    assert sim.car_of == [0, 1]
+    assert [b - T0 for b in sim.board_s] == [20.0, 20.0]
+
+
+def test_a_passenger_who_gives_up_keeps_their_car_and_leaves_its_pickups():
+    cfg = two_cars().replace({"traffic.patience_s": 30.0})
+    sim = play(cfg, [(T0, 3, 1, 80.0)], {}, cars=[1])
+    assert sim.status[0].name == "ABANDONED" and sim.car_of == [1]
+    assert sim.cars[1].pickups[Direction.DOWN][3] == 0
+    assert records(sim)[0]["car"] == 1
+
+
+def test_the_constrained_mask_opens_only_for_the_cars_own_passengers():
+    """P waits at the lobby for car 1: car 0, empty and at rest there, may not open for
+    them; car 1 may."""
+    cfg = two_cars().replace({"env.action_mask": "constrained"})
+    env = egcs.parallel_env(cfg)
+    obs, infos = env.reset(options={"passengers": [(T0, 1, 5, 80.0)]})
+    while not infos[DISPATCHER]["deciding"]:
+        obs, *_, infos = env.step({})
+    obs, *_, infos = env.step({DISPATCHER: 1})
+    assert obs["car_0"]["action_mask"].tolist() == [1, 0, 0, 1, 0]  # idle or go up
+    assert obs["car_1"]["action_mask"].tolist() == [1, 1, 0, 1, 0]
+
+
+def test_heuristic_assigners_give_no_car_more_than_a_load_at_one_call():
+    """Cars of two persons, both idle at the lobby; two passengers 1 -> 5 already given
+    car 0. Another costs car 0 nothing more (the same stops) and ties with car 1, yet
+    goes to car 1: car 0 is full at that call. Once both are full the rule is dropped."""
+    cfg = two_cars().replace({"car.capacity_persons": 2})
+    sim = Simulator(cfg, Passengers.from_rows([(T0, 1, 5, 80.0)] * 4))
+    while sim.registering is None:
+        for i in sim.deciding:
+            sim.act(i, IDLE)
+        sim.advance(T0)
+    view = BuildingView(sim)
+    for car in (0, 0, 1, 1):
+        if car == 1 and sim.registering == 2:
+            assert view.assigned(0) == [(1, 5), (1, 5)]
+            assert etd(view, 1, 5) == 1 and nearest(view, 1, 5) == 1
+        sim.assign(car)
+        sim.advance(T0)
+    assert etd(view, 1, 5) == 0 and nearest(view, 1, 5) == 0  # both full: the plain choice

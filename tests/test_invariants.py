@@ -53,6 +53,8 @@ def configs(draw) -> tuple[dict, dict | None]:
     overrides = draw(buildings)
     if overrides["building.hall_calls"] == "destination":
         overrides["env.hall_sensing"] = "counts"  # destination panels count everyone
+    else:
+        overrides["env.assigner"] = "etd"  # the default: only destination control assigns
     start = draw(st.sampled_from([27000.0, 43210.5, 0.0]))
     length = 60.0 if overrides["car.door_time_s"] < 0.01 else 420.0  # tiny doors: short
     overrides.update({"traffic.start_s": start, "env.end_s": start + length})
