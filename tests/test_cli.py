@@ -96,6 +96,7 @@ def test_configs_lists_every_bundled_config(capsys):
         "office_4car",
         "paper",
         "up_peak",
+        "up_peak_dcs",
     ]
 
 

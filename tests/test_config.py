@@ -26,6 +26,7 @@ def test_bundled_configs_all_load_and_say_what_design_md_says():
         "crites_barto",
         "heavy_day",
         "up_peak",
+        "up_peak_dcs",
     }
     office = load_config("office_4car")
     assert office.n_cars == 4 and office.observation == "group"
@@ -35,6 +36,13 @@ def test_bundled_configs_all_load_and_say_what_design_md_says():
     assert cb.traffic.profile == "down_peak" and cb.env.reward == "squared_waiting"
     heavy = load_config("heavy_day")
     assert heavy.car.kinematics == "trapezoid" and heavy.car.speed_mps == 2.0
+    # up_peak_dcs: the up_peak building and hour, under destination control with etd
+    dcs, up = load_config("up_peak_dcs").to_dict(), load_config("up_peak").to_dict()
+    assert dcs["building"].pop("hall_calls") == "destination" and dcs["env"]["assigner"] == "etd"
+    up["building"].pop("hall_calls")
+    assert {k: v for k, v in dcs.items() if k != "name"} == {
+        k: v for k, v in up.items() if k != "name"
+    }
 
 
 def test_overrides_and_default_observation_by_car_count():
