@@ -2,7 +2,8 @@
 
 Trains one shared DQN on ``office_4car`` per ``env.energy_weight_s_per_kwh`` (the
 ``waiting`` reward plus w × kWh, DESIGN.md §8), with the same settings and budget for
-each, then evaluates them beside naive, collective and eta on held-out seeds 0..9 and
+each (a run folder whose log already reaches ``--steps`` is reused), then evaluates them
+beside naive, collective and eta on held-out seeds 0..9 and
 prints one table (mean wait, p95 wait, mean total time, kWh a day, Wh per passenger) and
 draws the trade-off (mean wait against kWh) as ``energy_tradeoff.png`` in ``--out``.
 
@@ -12,6 +13,7 @@ draws the trade-off (mean wait against kWh) as ``energy_tradeoff.png`` in ``--ou
 from __future__ import annotations
 
 import argparse
+import csv
 import platform
 import time
 from datetime import date
@@ -38,10 +40,11 @@ def main() -> None:
     labels = {name: name for name in REFERENCE_POLICIES}
     for w in weights:
         run = out / f"w{w:g}"
-        training = cfg.replace({"env.reward": "waiting", "env.energy_weight_s_per_kwh": w})
-        start = time.perf_counter()
-        train(training, DQNConfig(steps=args.steps), run, progress=False)
-        print(f"w = {w:g} s/kWh: trained in {(time.perf_counter() - start) / 60:.1f} min")
+        if not trained(run, args.steps):
+            training = cfg.replace({"env.reward": "waiting", "env.energy_weight_s_per_kwh": w})
+            start = time.perf_counter()
+            train(training, DQNConfig(steps=args.steps), run, progress=False)
+            print(f"w = {w:g} s/kWh: trained in {(time.perf_counter() - start) / 60:.1f} min")
         labels[f"dqn:{run}"] = f"dqn, w = {w:g} s/kWh"
     results, _ = evaluate(cfg, list(labels), parse_seeds(args.seeds), progress=False)
     print(
@@ -55,6 +58,16 @@ def main() -> None:
         print(f"{label:<28}" + "".join(f"{mean[c]:>24.2f}" for c in COLUMNS))
         points.append((label, mean["energy_kwh"], mean["mean_wait_s"]))
     draw(points, out / "energy_tradeoff.png")
+
+
+def trained(run: Path, steps: int) -> bool:
+    """Whether ``run`` holds a finished training of ``steps`` steps."""
+    try:
+        with open(run / "log.csv") as f:
+            rows = list(csv.DictReader(f))
+    except OSError:
+        return False
+    return bool(rows) and int(rows[-1]["step"]) >= steps and (run / "model.pt").is_file()
 
 
 def draw(points: list[tuple[str, float, float]], path: Path) -> None:
