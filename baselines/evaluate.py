@@ -94,7 +94,7 @@ class Task:
 
 def run_task(task: Task) -> dict[str, Any]:
     """Play one day; return its metrics, the delivered passengers' times and, if asked,
-    the simulator's event log and its replay trace."""
+    its replay trace (:mod:`egcs.replay`)."""
     cfg, options = task.config, None
     if task.policy == BASELINE:
         options = {"passengers": generate(cfg, np.random.default_rng(task.seed))}
@@ -110,7 +110,6 @@ def run_task(task: Task) -> dict[str, Any]:
         "arrival_s": [sim.arrival_s[p] for p in delivered],
         "wait_s": [sim.board_s[p] - sim.arrival_s[p] for p in delivered],
         "total_s": [sim.alight_s[p] - sim.arrival_s[p] for p in delivered],
-        "trace": sim.trace if task.keep_trace else None,
         "replay": trace(sim, task.policy, task.seed) if task.keep_trace else None,
         "energy_by_hour_kwh": energy_by_hour(sim).tolist(),
     }

@@ -72,15 +72,14 @@ class NaivePolicy:
     def _nearest_call(self, building: BuildingView, car: CarView) -> int | None:
         """The nearest floor with a hall call for this car that no other empty car has claimed;
         ties go to the floor ahead of a moving car, then to the lower floor."""
-        claimed = (
-            set()
-            if building.destination_control
-            else {  # there, each call is one car's
+        if building.destination_control:  # each call there is one car's
+            claimed = set()
+        else:
+            claimed = {
                 floor
                 for other, floor in self.claims.items()
                 if other != car.index and building.persons(other) == 0
             }
-        )
         best = None
         for floor, _ in building.calls_for(car.index):
             if floor in claimed:

@@ -122,6 +122,19 @@ def busiest_hour(runs: dict[str, list[dict]]) -> tuple[float, float]:
     return start, start + 3600.0
 
 
+def car_paths(replay: dict[str, Any]) -> list[list[tuple[float, float]]]:
+    """Each car's ``(time s, floor)`` where a run of an ``egcs-replay/1`` trace leaves rest,
+    changes phase and comes to rest (straight lines between them; at rest in between)."""
+    paths: list[list[tuple[float, float]]] = [[] for _ in range(replay["cars"])]
+    for car, depart_s, arrive_s, start, end, sense, pieces in replay["runs"]:
+        path = paths[car]
+        path.append((depart_s, start))
+        path.extend((begin_s, start + sense * x) for begin_s, _, x, *_ in pieces)
+        if arrive_s is not None:
+            path.append((arrive_s, end))
+    return paths
+
+
 def space_time(
     results: dict, runs: dict[str, list[dict]], path: Path, window: tuple[float, float] | None
 ) -> Path:
@@ -131,21 +144,22 @@ def space_time(
     floors = results["settings"]["building"]["floors"]
     fig, axes = plt.subplots(len(names), 1, figsize=(12, 3.2 * len(names)), squeeze=False)
     for ax, name in zip(axes[:, 0], names, strict=True):
-        trace = runs[name][0]["trace"] or []
-        for car in sorted({e[1] for e in trace}):
-            moves = [
-                (t, f)
-                for t, c, f, what, _ in trace
-                if c == car and what in ("depart", "pass", "stop") and t0 - 600 <= t <= t1 + 600
-            ]
+        replay = runs[name][0]["replay"]
+        for car, points in enumerate(car_paths(replay)):
+            moves = [(t, f) for t, f in points if t0 - 600 <= t <= t1 + 600]
             if moves:
                 ts, fs = zip(*moves, strict=True)
                 ax.plot(ts, fs, linewidth=1.2, label=f"car_{car}")
-        for kind, marker, colour, label in (
-            ("board", "^", "green", "boarding"),
-            ("alight", "v", "red", "alighting"),
+        people = replay["passengers"]
+        for kind, floor, marker, colour, label in (
+            ("board_s", "origin", "^", "green", "boarding"),
+            ("alight_s", "destination", "v", "red", "alighting"),
         ):
-            points = [(t, f) for t, _, f, what, _ in trace if what == kind and t0 <= t <= t1]
+            points = [
+                (t, f)
+                for t, f in zip(people[kind], people[floor], strict=True)
+                if t is not None and t0 <= t <= t1
+            ]
             if points:
                 ts, fs = zip(*points, strict=True)
                 ax.scatter(ts, fs, marker=marker, s=14, color=colour, label=label, zorder=3)

@@ -34,15 +34,18 @@ def _call(origin: int, destination: int) -> tuple[Stop, Stop]:
     return Stop(origin, sense), Stop(destination, sense)
 
 
-def _open_cars(building: BuildingView, pickup: Stop) -> list[int]:
-    """The cars whose passengers waiting at ``pickup`` do not fill them yet (all cars if
-    every one is full there)."""
+Assigned = list[tuple[int, int]]
+
+
+def _open_cars(building: BuildingView, pickup: Stop, assigned: list[Assigned]) -> list[int]:
+    """The cars whose passengers waiting at ``pickup`` (``assigned[i]``: car ``i``'s
+    waiting passengers' floors) do not fill them yet (all cars if every one is full)."""
     load = min(building.capacity_persons, building.capacity_kg / NOMINAL_PASSENGER_KG)
-
-    def given(index: int) -> int:
-        return sum(_call(o, d)[0] == pickup for o, d in building.assigned(index))
-
-    cars = [i for i in range(building.n_cars) if given(i) < load]
+    cars = [
+        i
+        for i, theirs in enumerate(assigned)
+        if sum(_call(o, d)[0] == pickup for o, d in theirs) < load
+    ]
     return cars or list(range(building.n_cars))
 
 
@@ -58,18 +61,22 @@ def nearest(building: BuildingView, origin: int, destination: int) -> int:
         stops = committed(car, _pickups(building, car.index) | {pickup})
         return floors_along(car, stops, pickup)
 
-    return min(_open_cars(building, pickup), key=lambda i: (floors(building.car(i)), i))
+    assigned = [building.assigned(i) for i in range(building.n_cars)]
+    return min(_open_cars(building, pickup, assigned), key=lambda i: (floors(building.car(i)), i))
 
 
-def etd_cost(building: BuildingView, car: CarView, pickup: Stop, drop: Stop) -> float:
+def etd_cost(
+    building: BuildingView, car: CarView, pickup: Stop, drop: Stop, assigned: Assigned
+) -> float:
     """Seconds: the new passenger's estimated time to destination in ``car`` plus the
-    delay its two stops add to the drop-offs of the car's riders and assigned passengers
-    (each delayed drop-off counted once per passenger bound there)."""
+    delay its two stops add to the drop-offs of the car's riders and of its waiting
+    passengers ``assigned`` (their origin and destination floors), each delayed drop-off
+    counted once per passenger bound there."""
     bound = Counter(
         {Stop(f, Direction.NONE): n for f, n in enumerate(building.riders_bound(car.index)) if n}
     )
     stops: set[Stop] = set()
-    for origin, destination in building.assigned(car.index):
+    for origin, destination in assigned:
         their_pickup, their_drop = _call(origin, destination)
         stops.add(their_pickup)
         bound[their_drop] += 1
@@ -91,9 +98,10 @@ def etd_cost(building: BuildingView, car: CarView, pickup: Stop, drop: Stop) -> 
 def etd(building: BuildingView, origin: int, destination: int) -> int:
     """The car with the least :func:`etd_cost`."""
     pickup, drop = _call(origin, destination)
+    assigned = [building.assigned(i) for i in range(building.n_cars)]
     return min(
-        _open_cars(building, pickup),
-        key=lambda i: (etd_cost(building, building.car(i), pickup, drop), i),
+        _open_cars(building, pickup, assigned),
+        key=lambda i: (etd_cost(building, building.car(i), pickup, drop, assigned[i]), i),
     )
 
 

@@ -107,14 +107,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _policy_names(text: str, flag: str) -> list[str]:
+    """The comma-separated policy names of ``flag`` (at least one)."""
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    if not names:
+        raise ConfigError(f"{flag}: name at least one policy (got {text!r})")
+    return names
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from baselines.evaluate import parse_window
     from baselines.policy import check_policy_name
     from egcs.replay import trace, write_html
 
-    names = [p.strip() for p in args.policy.split(",") if p.strip()]
-    if not names:
-        raise ConfigError(f"--policy: name at least one policy (got {args.policy!r})")
+    names = _policy_names(args.policy, "--policy")
     for name in names:  # every name before any day is played
         check_policy_name(name)
     options: dict[str, Any] = {}
@@ -141,9 +147,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config, _overrides(args.set))
     seeds = parse_seeds(args.seeds)
-    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
-    if not policies:
-        raise ConfigError(f"--policies: name at least one policy (got {args.policies!r})")
+    policies = _policy_names(args.policies, "--policies")
     window = parse_window(args.window) if args.window else None
     results, runs = evaluate(
         cfg, policies, seeds, workers=args.workers, keep_trace=args.out is not None

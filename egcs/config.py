@@ -265,6 +265,17 @@ class Config:
         return self.building.cars
 
     @property
+    def destination_control(self) -> bool:
+        """Whether hall calls carry destinations (``building.hall_calls: destination``)."""
+        return self.building.hall_calls == "destination"
+
+    @property
+    def dispatcher_agent(self) -> bool:
+        """Whether a ``dispatcher`` agent assigns passengers (``env.assigner: agent``,
+        which validation admits only under destination control)."""
+        return self.env.assigner == "agent"
+
+    @property
     def observation(self) -> str:
         """The observation encoding: as configured, else ``paper`` for one car, ``group``."""
         if self.env.observation is not None:

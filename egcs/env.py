@@ -120,8 +120,7 @@ class ElevatorEnv(ParallelEnv):
         n = self.config.n_cars
         self.cars = [f"car_{i}" for i in range(n)]
         self._index = {agent: i for i, agent in enumerate(self.cars)}
-        dcs = self.config.building.hall_calls == "destination"
-        self.has_dispatcher = dcs and self.config.env.assigner == "agent"
+        self.has_dispatcher = self.config.dispatcher_agent
         self.possible_agents = self.cars + [DISPATCHER] * self.has_dispatcher
         self.agents: list[str] = []
         observe = observation or self.config.observation
@@ -283,7 +282,7 @@ class ElevatorEnv(ParallelEnv):
             masks = [mask(sim, i) if car.deciding else None for i, car in enumerate(sim.cars)]
             deciding = {agents[i]: m for i, m in enumerate(masks) if m is not None}
             if self._registering():
-                deciding[DISPATCHER] = self._assigning_mask
+                deciding[DISPATCHER] = self._assigning_mask.copy()
             chosen, dispatcher = self._validate(act(deciding))
             self._act(chosen, masks)
             self._assign(dispatcher)
@@ -395,17 +394,19 @@ class ElevatorEnv(ParallelEnv):
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         sim = self.sim
         vectors = self.observe(sim)
-        mask = self.mask
-        self._masks = masks = np.array([mask(sim, i) for i in range(len(vectors))], dtype=np.int8)
+        car_mask = self.mask
+        self._masks = masks = np.array(
+            [car_mask(sim, i) for i in range(len(vectors))], dtype=np.int8
+        )
         obs = {
             agent: {"observation": vectors[i], "action_mask": masks[i].copy()}
             for i, agent in enumerate(self.cars)
         }
         if self.has_dispatcher:
-            mask = self._assigning_mask if self._registering() else self._idle_mask
+            dispatcher_mask = self._assigning_mask if self._registering() else self._idle_mask
             obs[DISPATCHER] = {
                 "observation": self.observe_dispatcher(sim),
-                "action_mask": mask.copy(),
+                "action_mask": dispatcher_mask.copy(),
             }
         return obs
 

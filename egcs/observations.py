@@ -126,7 +126,7 @@ class PaperObservation:
         self.space = spaces.Box(low, high, dtype=np.float32)
         self.capacity_kg = cap
         self.own = 3 + floors
-        self.destination_control = config.building.hall_calls == "destination"
+        self.destination_control = config.destination_control
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         cap = self.capacity_kg
@@ -153,7 +153,7 @@ class GroupObservation:
         if self.counts:
             halls += ("hall_up_count", "hall_down_count")
         self.car_load = car_load_persons(config)
-        self.destination_control = config.building.hall_calls == "destination"
+        self.destination_control = config.destination_control
         block = [*self.OWN, *(f"car_call_{k}" for k in range(1, floors + 1))]
         if self.destination_control:
             block += [f"pickup_{d}_{k}" for d in ("up", "down") for k in range(1, floors + 1)]

@@ -83,19 +83,10 @@ def trace(sim: Simulator, label: str, seed: int | None = None) -> dict[str, Any]
     doors: list[list[Any]] = []
     open_run: dict[int, list[Any]] = {}
     open_doors: dict[int, list[Any]] = {}
-    # each car's load, kept as the simulator keeps it (an emptied car weighs exactly 0)
-    load_kg, riders = [0.0] * n, [0] * n
+    loads_kg = iter(sim.run_loads_kg or ())
     for t, car, floor, what, who in sim.trace:
-        if what == "board":
-            load_kg[car] += sim.weight_kg[who]
-            riders[car] += 1
-        elif what == "alight":
-            load_kg[car] -= sim.weight_kg[who]
-            riders[car] -= 1
-            if not riders[car]:
-                load_kg[car] = 0.0
-        elif what == "depart":
-            open_run[car] = [car, round(t, _T), None, floor, None, SIGN[who], load_kg[car]]
+        if what == "depart":
+            open_run[car] = [car, round(t, _T), None, floor, None, SIGN[who], next(loads_kg)]
         elif what == "stop":
             run = open_run.pop(car)
             floors = abs(floor - run[3])

@@ -163,7 +163,7 @@ class Simulator:
             :class:`Direction`), ``pass`` (a decision point), ``stop`` (at rest),
             ``open`` (a door cycle begins; ``who`` is the direction it serves), ``close``
             (it ends), ``alight`` or ``board`` (``who`` is the passenger); ``who`` is 0
-            otherwise.
+            otherwise. Beside it, :attr:`run_loads_kg` holds each departing car's load.
     """
 
     def __init__(
@@ -194,9 +194,9 @@ class Simulator:
         self.patience_s = config.traffic.patience_s
         #: destination control (DESIGN.md §9): each arrival is assigned a car at once, by
         #: the config's heuristic, or (``assigner: agent``) by :meth:`assign`
-        self.destination_control = b.hall_calls == "destination"
+        self.destination_control = config.destination_control
         self._assigner = None
-        if self.destination_control and config.env.assigner != "agent":
+        if self.destination_control and not config.dispatcher_agent:
             from egcs.assign import ASSIGNERS  # lazy: the assigners read this module
 
             self._assigner = ASSIGNERS[config.env.assigner]
@@ -208,6 +208,8 @@ class Simulator:
         passengers.check(config, start_s=self.time)
         self.cars = [Car(i, f, self.floors) for i, f in enumerate(config.start_floors)]
         self.trace: list[tuple[float, int, int, str, int]] | None = [] if trace else None
+        #: with ``trace``: the load (kg) of each run, in the order of its ``depart`` entries
+        self.run_loads_kg: list[float] | None = [] if trace else None
 
         self.passengers = passengers
         rows = passengers.rows()
@@ -263,7 +265,7 @@ class Simulator:
         self._next_arrival = 0
         self._queue: list[tuple[float, int, int, int, int]] = []
         self._seq = 0
-        self._view = BuildingView(self)  # what an assigner reads
+        self._view = BuildingView(self) if self._assigner else None  # what assigners read
 
     # --- reading the state ----------------------------------------------------------
 
@@ -384,6 +386,8 @@ class Simulator:
             car.run_from = car.floor
             car.run_floors = 0
             self._log(car, "depart", sense)
+            if self.run_loads_kg is not None:
+                self.run_loads_kg.append(car.load_kg)
             self._continue(car)
 
     def _act_moving(self, car: Car, action: int) -> None:
@@ -537,7 +541,7 @@ class Simulator:
                 t = t_arrival
             else:
                 break  # nothing left to happen
-            if t > self.time and self._wake_when_time_moves:
+            if self._wake_when_time_moves and t > self.time:
                 self._wake_when_time_moves = False
                 self._wake_idle()
             if t > until or (t > self.time and self.n_deciding):

@@ -114,8 +114,8 @@ def test_etd_counts_the_delay_to_riders_and_nearest_counts_floors():
     car0, car1 = view.car(0), view.car(1)
     assert (car0.floor, car0.deciding, car0.persons, car1.floor) == (2, True, 1, 8)
     pickup, drop = Stop(4, Direction.UP), Stop(7, Direction.UP)
-    assert etd_cost(view, car0, pickup, drop) == 70.0
-    assert etd_cost(view, car1, pickup, drop) == 50.0
+    assert etd_cost(view, car0, pickup, drop, view.assigned(0)) == 70.0
+    assert etd_cost(view, car1, pickup, drop, view.assigned(1)) == 50.0
     assert etd(view, 4, 7) == 1 and nearest(view, 4, 7) == 0
 
 

@@ -14,6 +14,7 @@ import pytest
 from conftest import T0, drive_sampling, make_config, random_choice, scripted
 
 import egcs
+from baselines.plots import car_paths
 from egcs.cli import main
 from egcs.replay import TRACE_FORMAT, page, trace, traces_in
 from egcs.sim import Action, Simulator
@@ -176,6 +177,18 @@ def test_every_frame_equals_the_simulators_state_at_that_time(config, patience_s
         assert (got["delivered"], got["abandoned"]) == (want["delivered"], want["abandoned"])
         assert got["mean_wait_s"] == pytest.approx(want["mean_wait_s"], abs=1e-6)
         assert got["energy_kwh"] == pytest.approx(want["energy_kwh"], abs=1e-7)  # mJ rounding
+
+
+def test_the_space_time_plot_draws_each_run_through_its_phase_changes():
+    _, day = scripted_day()
+    # up 1 -> 4 (2 s speeding up, 4 s cruising, 2 s braking); doors; down to 2 after a
+    # 1 s turn; doors; down to 1 (speeding up to full speed, 0 s cruising, braking)
+    expected = [(15, 1), (15, 1), (17, 1.5), (21, 3.5), (23, 4)]
+    expected += [(38, 4), (39, 4), (41, 3.5), (43, 2.5), (45, 2)]
+    expected += [(60, 2), (60, 2), (62, 1.5), (62, 1.5), (64, 1)]
+    got = car_paths(day)
+    assert len(got) == 1
+    assert got[0] == [(T0 + dt, pytest.approx(f, abs=1e-9)) for dt, f in expected]
 
 
 def test_the_trace_accounts_for_everyone_and_is_versioned():

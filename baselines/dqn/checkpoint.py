@@ -67,7 +67,7 @@ def load_model(path: str | Path) -> dict[str, Any]:
 def check_car_agents(config: Config, where: str) -> None:
     """The DQN learns the cars: refuse a building whose passengers wait for a
     ``dispatcher`` agent (destination control with ``env.assigner: agent``)."""
-    if config.building.hall_calls == "destination" and config.env.assigner == "agent":
+    if config.dispatcher_agent:
         what = f"{where} learns the cars only: give the building an assigner, etd or nearest"
         raise fail("env.assigner", what, "agent")
 
