@@ -79,6 +79,8 @@ def assign_registering(building: Any, actions: dict[str, int]) -> dict[str, int]
 
 #: Policy names and how to build each (imports stay lazy).
 FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective, "eta": _eta}
+#: The heuristics every learner is measured against.
+REFERENCE_POLICIES = ("naive", "collective", "eta")
 
 
 #: The learned dispatchers that ship with egcs, one per bundled building (``dqn:paper``).
@@ -117,8 +119,14 @@ def check_policy_name(name: str, config: Any = None) -> None:
 
             check_fits(load_model(path), config_for(name, config), name)
         return
+    if name.startswith("rllib:"):
+        from baselines.rllib import read_run  # lazy: the run file is plain JSON
+
+        read_run(Path(name.removeprefix("rllib:")), name)
+        return
     if name not in FACTORIES:
-        choices = ", ".join([*FACTORIES, "dqn:PATH", *(f"dqn:{m}" for m in shipped_models())])
+        shipped = [f"dqn:{m}" for m in shipped_models()]
+        choices = ", ".join([*FACTORIES, "dqn:PATH", "rllib:PATH", *shipped])
         raise ConfigError(f"policy: unknown policy, expected one of {choices} (got {name!r})")
 
 
@@ -139,12 +147,17 @@ def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
     """A policy by name: ``random`` (masked), ``naive`` (the seed paper's dispatcher),
     ``collective`` or ``eta`` (classic group control, see :mod:`baselines.group`), or
     ``dqn:PATH`` (a trained checkpoint file or run folder) or ``dqn:NAME`` (a shipped
-    model, e.g. ``dqn:office_4car``), with ``env`` built on :func:`config_for` its config."""
+    model, e.g. ``dqn:office_4car``), or ``rllib:PATH`` (an ``egcs train --backend
+    rllib`` run folder), with ``env`` built on :func:`config_for` its config."""
     check_policy_name(name)
     if name.startswith("dqn:"):
         from baselines.dqn.policy import DQNPolicy  # lazy: torch only when needed
 
         return DQNPolicy.load(checkpoint_path(name), env, name)
+    if name.startswith("rllib:"):
+        from baselines.rllib import RLlibPolicy  # lazy: ray only when needed
+
+        return RLlibPolicy.load(Path(name.removeprefix("rllib:")), env, name)
     return FACTORIES[name](env, seed)
 
 

@@ -20,8 +20,9 @@ from datetime import date
 from pathlib import Path
 
 import egcs
-from baselines.dqn.train import REFERENCE_POLICIES, DQNConfig, train
+from baselines.dqn.train import DQNConfig, train
 from baselines.evaluate import evaluate, parse_seeds
+from baselines.policy import REFERENCE_POLICIES
 
 COLUMNS = ("mean_wait_s", "p95_wait_s", "mean_total_s", "energy_kwh", "energy_wh_per_passenger")
 

@@ -22,9 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import egcs
-from baselines.dqn.train import REFERENCE_POLICIES
 from baselines.evaluate import evaluate, format_table, parse_seeds
-from baselines.policy import SHIPPED_MODELS
+from baselines.policy import REFERENCE_POLICIES, SHIPPED_MODELS
 from egcs.config import fail
 
 

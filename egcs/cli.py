@@ -167,9 +167,31 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    cfg = load_config(args.config, _overrides(args.set))
+    if args.backend == "rllib":
+        from baselines import rllib
+
+        if args.hp or args.resume:
+            flag = "--hp" if args.hp else "--resume"
+            raise ConfigError(
+                f"{flag}: the rllib backend takes neither --hp nor --resume (got {flag})"
+            )
+        done = rllib.train(
+            cfg,
+            args.algo,
+            args.steps,
+            Path(args.out),
+            args.num_env_runners,
+            args.address,
+            args.seed,
+        )
+        print(
+            f"trained {args.algo} PPO on RLlib for {done['steps']} steps ({done['wall_s']:.0f} s); "
+            f"held-out mean_total_s {done['last_eval']:.1f}; run folder {args.out} (rllib:{args.out})"
+        )
+        return 0
     from baselines.dqn.train import DQNConfig, train
 
-    cfg = load_config(args.config, _overrides(args.set))
     hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed).replace(
         _overrides(args.hp, "--hp")
     )
@@ -283,6 +305,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run folder for checkpoints and the log")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
     assignments(p, "--hp", "override a hyperparameter of baselines.dqn.train.DQNConfig")
+    p.add_argument(
+        "--backend",
+        choices=["local", "rllib"],
+        default="local",
+        help="local DQN (default) or PPO on Ray RLlib (pip install 'egcs[ray]')",
+    )
+    p.add_argument("--num-env-runners", type=int, default=0, help="rllib: env runner actors")
+    p.add_argument("--address", help="rllib: a running Ray cluster (default: local Ray)")
     p.set_defaults(run=cmd_train)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")

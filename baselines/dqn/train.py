@@ -39,7 +39,7 @@ from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
-from baselines.policy import make_policy, run_episode
+from baselines.policy import REFERENCE_POLICIES, make_policy, run_episode
 from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS
@@ -50,7 +50,6 @@ from egcs.traffic import generate
 #: Training days are drawn from seeds at and above this, never from evaluation seeds.
 TRAIN_SEED_BASE = 10_000
 #: Drawn beside the learner in ``learning_curve.png``, played on the same held-out days.
-REFERENCE_POLICIES = ("naive", "collective", "eta")
 CURVE = "learning_curve.png"
 
 
