@@ -140,16 +140,26 @@ def evaluate(
     workers: int | None = None,
     keep_trace: bool = False,
     progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> tuple[dict[str, Any], dict[str, list[dict[str, Any]]]]:
-    """Run every policy and the base-line on every seed. Returns the results object
-    (the ``--json`` content) and the raw runs per policy (for plots)."""
+    """Run every policy and the base-line on every seed: in a local process pool, or
+    (``backend="ray"``) as Ray tasks on local Ray or the cluster at ``address``, with the
+    same results either way. Returns the results object (the ``--json`` content) and the
+    raw runs per policy (for plots)."""
     for name in policies:
         check_policy_name(name, config)
     names = [*policies, BASELINE]
     tasks = [Task(config, n, s, keep_trace and s == seeds[0]) for n in names for s in seeds]
     workers = workers or os.cpu_count() or 1
     runs: list[dict[str, Any]]
-    if workers == 1:
+    if backend == "ray":
+        from baselines.rllib import run_tasks_on_ray  # lazy: ray only when asked for
+
+        runs = run_tasks_on_ray(run_task, tasks, address, workers)
+    elif backend != "local":
+        raise fail("--backend", "must be local or ray", backend)
+    elif workers == 1:
         runs = [run_task(t) for t in _progress(tasks, progress)]
     else:
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:

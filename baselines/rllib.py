@@ -232,9 +232,11 @@ def train(
     address: str | None = None,
     seed: int = 0,
     metric: str = "mean_total_s",
+    eval_every: int = 5,
 ) -> dict[str, Any]:
-    """Train until ``steps`` env steps were sampled; log every iteration with its greedy
-    held-out ``metric``; save the run folder ``out``. Local Ray by default, the cluster at
+    """Train until ``steps`` env steps were sampled, with progress on stderr; every
+    ``eval_every`` iterations and at the end, log the greedy policy's held-out
+    ``metric``; save the run folder ``out``. Local Ray by default, the cluster at
     ``address`` if given."""
     ray = _ray()
     from ray.tune.registry import register_env
@@ -257,28 +259,32 @@ def train(
             for name in REFERENCE_POLICIES
         }
         log: list[dict[str, Any]] = []
-        sampled, started = 0, time.perf_counter()
+        sampled, iteration, started = 0, 0, time.perf_counter()
         while sampled < steps:
             result = algorithm.train()
+            iteration += 1
             sampled = int(result["env_runners"]["num_env_steps_sampled_lifetime"])
+            wall = time.perf_counter() - started
+            print(
+                f"rllib {algo}: iteration {iteration}, step {sampled}/{steps}, "
+                f"{sampled / wall:.0f} steps/s",
+                file=sys.stderr,
+            )
+            if iteration % eval_every and sampled < steps:
+                continue
             learned = {a: algorithm.get_module(m) for a, m in modules.items()}
             score = held_out(config, lambda env, m=learned: RLlibPolicy(env, m), metric)
-            wall = time.perf_counter() - started
             log.append(
                 {
                     "step": sampled,
-                    "iteration": len(log) + 1,
+                    "iteration": iteration,
                     f"eval_{metric}": score,
                     "best": False,
                     "wall_s": round(wall, 1),
                     "steps_per_s": round(sampled / wall, 1),
                 }
             )
-            print(
-                f"rllib {algo}: step {sampled}/{steps}, held-out {metric} {score:.1f}, "
-                f"{sampled / wall:.0f} steps/s",
-                file=sys.stderr,
-            )
+            print(f"rllib {algo}: held-out {metric} {score:.1f}", file=sys.stderr)
         log[-1]["best"] = True  # the checkpoint kept is the last
         algorithm.save(str((out / CHECKPOINT).resolve()))
     finally:
@@ -300,3 +306,21 @@ def train(
     title = f"{config.name}: {algo} PPO (RLlib), held-out days {list(EVAL_SEEDS)}"
     learning_curve(log, metric, reference, title, out / "learning_curve.png")
     return {"steps": sampled, "last_eval": log[-1][f"eval_{metric}"], "wall_s": log[-1]["wall_s"]}
+
+
+def run_tasks_on_ray(run: Any, tasks: list[Any], address: str | None, cpus: int) -> list[Any]:
+    """``[run(t) for t in tasks]``, each as a Ray task (local Ray with ``cpus`` CPUs, or
+    the cluster at ``address``), in the order given."""
+    ray = _ray()
+    started = not ray.is_initialized()
+    if started:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(run)
+        return ray.get([remote.remote(task) for task in tasks])
+    finally:
+        if started:
+            ray.shutdown()

@@ -149,8 +149,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     policies = _policy_names(args.policies, "--policies")
     window = parse_window(args.window) if args.window else None
+    backend = "ray" if args.address else args.backend
     results, runs = evaluate(
-        cfg, policies, seeds, workers=args.workers, keep_trace=args.out is not None
+        cfg,
+        policies,
+        seeds,
+        workers=args.workers,
+        keep_trace=args.out is not None,
+        backend=backend,
+        address=args.address,
     )
     if args.out:
         from pathlib import Path
@@ -187,7 +194,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         )
         print(
             f"trained {args.algo} PPO on RLlib for {done['steps']} steps ({done['wall_s']:.0f} s); "
-            f"held-out mean_total_s {done['last_eval']:.1f}; run folder {args.out} (rllib:{args.out})"
+            f"held-out mean_total_s {done['last_eval']:.1f}; policy rllib:{args.out}"
         )
         return 0
     from baselines.dqn.train import DQNConfig, train
@@ -295,6 +302,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for results.json, results.csv and PNG plots")
     p.add_argument("--window", help="space-time plot window, e.g. 08:30-09:30")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="a local process pool (default) or Ray tasks (pip install 'egcs[ray]')",
+    )
+    p.add_argument("--address", help="run the days on this Ray cluster (implies --backend ray)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
     p.set_defaults(run=cmd_evaluate)
 
