@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test wheel-check run bench learning models lint clean
+.PHONY: install test test-ray wheel-check run bench learning models lint clean
 
 install: $(STAMP)
 
@@ -17,6 +17,15 @@ test: install
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2
 	$(MAKE) --no-print-directory wheel-check
+
+# Ray RLlib pins its own gymnasium, so the ray extra gets a venv of its own.
+VENV_RAY := .venv-ray
+
+test-ray:
+	test -x $(VENV_RAY)/bin/python || $(PYTHON) -m venv $(VENV_RAY)
+	$(VENV_RAY)/bin/python -m pip install --quiet --disable-pip-version-check \
+		-c constraints-ray.txt -e '.[ray]' pytest
+	EGCS_RAY_TESTS=1 $(VENV_RAY)/bin/python -m pytest tests/test_ray.py -p no:cacheprovider
 
 MODELS := $(basename $(notdir $(wildcard baselines/dqn/models/*.pt)))
 
@@ -68,4 +77,4 @@ lint: install
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(VENV_RAY) .pytest_cache .ruff_cache .hypothesis

@@ -1,0 +1,52 @@
+"""Ray: PPO with action masking on RLlib, its checkpoints as policies, and evaluation days
+as Ray tasks. Needs the ``ray`` extra (``make test-ray`` builds ``.venv-ray``); skipped
+without it unless ``EGCS_RAY_TESTS=1``, which makes its absence a failure."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from egcs.cli import main
+
+ray = pytest.importorskip("ray") if not os.environ.get("EGCS_RAY_TESTS") else __import__("ray")
+
+
+@pytest.mark.parametrize(
+    ("config", "sets"),
+    [("paper", []), ("office_4car", ["--set", "building.cars=2"])],
+)
+def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--backend", "rllib", "--config", config, *sets, "--steps", "2000"]
+    assert main([*args, "--out", str(out), "--set", "env.action_mask=constrained"]) == 0
+    assert "policy rllib:" in capsys.readouterr().out
+    assert (out / "rllib.json").is_file() and (out / "learning_curve.png").is_file()
+    log = (out / "log.csv").read_text().splitlines()
+    assert log[0].startswith("step,iteration,eval_mean_total_s") and len(log) == 2
+    policies = f"naive,rllib:{out}"
+    evaluate = ["evaluate", "--config", config, *sets, "--set", "env.action_mask=constrained"]
+    assert main([*evaluate, "--policies", policies, "--seeds", "0:1", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    learned = results["policies"][f"rllib:{out}"]["per_seed"][0]
+    assert (
+        learned["passengers"]
+        == learned["delivered"] + learned["abandoned"] + learned["undelivered"]
+    )
+
+
+def test_evaluate_on_ray_tasks_equals_the_local_pool(capsys):
+    args = ["evaluate", "--config", "office_4car", "--policies", "naive,eta", "--seeds", "0:2"]
+    assert main([*args, "--json"]) == 0
+    local = json.loads(capsys.readouterr().out)
+    assert main([*args, "--json", "--backend", "ray", "--workers", "2"]) == 0
+    assert json.loads(capsys.readouterr().out) == local
+
+
+def test_rllib_errors_are_one_line(tmp_path, capsys):
+    assert main(["evaluate", "--policies", f"rllib:{tmp_path}", "--seeds", "0:1"]) == 2
+    assert capsys.readouterr().err.startswith(f"error: rllib:{tmp_path}: no readable rllib.json")
+    assert main(["train", "--backend", "rllib", "--algo", "mixed", "--out", str(tmp_path)]) == 2
+    assert "error: --algo: must be shared or independent (got 'mixed')" in capsys.readouterr().err
