@@ -18,14 +18,16 @@ test: install
 	$(BIN)/python -m pytest -n 2
 	$(MAKE) --no-print-directory wheel-check
 
-# Ray RLlib pins its own gymnasium, so the ray extra gets a venv of its own.
+# Ray RLlib pins its own gymnasium, so the optional clients (Ray, TorchRL) get a venv of
+# their own.
 VENV_RAY := .venv-ray
 
 test-ray:
 	test -x $(VENV_RAY)/bin/python || $(PYTHON) -m venv $(VENV_RAY)
 	$(VENV_RAY)/bin/python -m pip install --quiet --disable-pip-version-check \
-		-c constraints-ray.txt -e '.[ray]' pytest
-	EGCS_RAY_TESTS=1 $(VENV_RAY)/bin/python -m pytest tests/test_ray.py -p no:cacheprovider
+		-c constraints-ray.txt -e '.[ray,torchrl]' pytest
+	EGCS_RAY_TESTS=1 $(VENV_RAY)/bin/python -m pytest tests/test_ray.py tests/test_marl_clients.py \
+		-p no:cacheprovider
 
 MODELS := $(basename $(notdir $(wildcard baselines/dqn/models/*.pt)))
 
