@@ -105,6 +105,9 @@ def make_env(env_config: dict[str, Any]) -> Any:
 
 def modules_of(config: Config, algo: str) -> dict[str, str]:
     """The module each car acts with: one for all (``shared``) or one each."""
+    from baselines.dqn.checkpoint import check_car_agents
+
+    check_car_agents(config, "rllib")
     if algo not in ("shared", "independent"):
         raise fail("--algo", "must be shared or independent", algo)
     cars = [f"car_{i}" for i in range(config.n_cars)]

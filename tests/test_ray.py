@@ -50,3 +50,6 @@ def test_rllib_errors_are_one_line(tmp_path, capsys):
     assert capsys.readouterr().err.startswith(f"error: rllib:{tmp_path}: no readable rllib.json")
     assert main(["train", "--backend", "rllib", "--algo", "mixed", "--out", str(tmp_path)]) == 2
     assert "error: --algo: must be shared or independent (got 'mixed')" in capsys.readouterr().err
+    dispatcher = ["--set", "building.hall_calls=destination", "--set", "env.assigner=agent"]
+    assert main(["train", "--backend", "rllib", *dispatcher, "--out", str(tmp_path)]) == 2
+    assert "error: env.assigner: rllib learns the cars only" in capsys.readouterr().err
