@@ -5,7 +5,8 @@ The env goes to RLlib unchanged, as PettingZoo's parallel env behind RLlib's own
 ``ParallelPettingZooEnv``; :class:`RLlibObservations` only renames the observation's
 ``observation`` key to the ``observations`` that RLlib's masking module reads (the
 ``action_mask``, ``constrained`` or ``legal``, passes as it is). ``shared`` maps every car
-to one module, ``independent`` each car to its own.
+to one module, ``independent`` each car to its own; under destination control with
+``env.assigner: agent`` the ``dispatcher`` learns too, with a module of its own.
 
 PPO with action masking (RLlib's ``ActionMaskingTorchRLModule``) is the algorithm: it is
 the masked-discrete path RLlib supports on its new API stack, where DQN in multi-agent
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from baselines.policy import REFERENCE_POLICIES, make_policy, run_episode
+from egcs.assign import DISPATCHER
 from egcs.config import Config, ConfigError, config_from_dict, fail
 from egcs.env import ElevatorEnv
 
@@ -104,14 +106,15 @@ def make_env(env_config: dict[str, Any]) -> Any:
 
 
 def modules_of(config: Config, algo: str) -> dict[str, str]:
-    """The module each car acts with: one for all (``shared``) or one each."""
-    from baselines.dqn.checkpoint import check_car_agents
-
-    check_car_agents(config, "rllib")
+    """The module each agent acts with: one for all cars (``shared``) or one each, and
+    under ``env.assigner: agent`` one of its own for the ``dispatcher``."""
     if algo not in ("shared", "independent"):
         raise fail("--algo", "must be shared or independent", algo)
     cars = [f"car_{i}" for i in range(config.n_cars)]
-    return {car: "shared" if algo == "shared" else car for car in cars}
+    modules = {car: "shared" if algo == "shared" else car for car in cars}
+    if config.dispatcher_agent:
+        modules[DISPATCHER] = DISPATCHER
+    return modules
 
 
 def algorithm_config(config: Config, algo: str, num_env_runners: int, seed: int) -> Any:

@@ -37,6 +37,23 @@ def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, tmp_pat
     )
 
 
+def test_the_dispatcher_learns_beside_the_cars(tmp_path, capsys):
+    """``env.assigner: agent``: the dispatcher gets a module of its own, and the checkpoint
+    assigns every passenger in evaluation."""
+    out = tmp_path / "run"
+    dcs = ["--config", "up_peak_dcs", "--set", "env.assigner=agent", "--set", "building.cars=2"]
+    assert main(["train", "--backend", "rllib", *dcs, "--steps", "1000", "--out", str(out)]) == 0
+    assert json.loads((out / "rllib.json").read_text())["modules"] == {
+        "car_0": "shared",
+        "car_1": "shared",
+        "dispatcher": "dispatcher",
+    }
+    capsys.readouterr()
+    assert main(["evaluate", *dcs, "--policies", f"rllib:{out}", "--seeds", "0:1", "--json"]) == 0
+    day = json.loads(capsys.readouterr().out)["policies"][f"rllib:{out}"]["per_seed"][0]
+    assert day["passengers"] == day["delivered"] + day["abandoned"] + day["undelivered"] > 0
+
+
 def test_evaluate_on_ray_tasks_equals_the_local_pool(capsys):
     args = ["evaluate", "--config", "office_4car", "--policies", "naive,eta", "--seeds", "0:2"]
     assert main([*args, "--json"]) == 0
@@ -50,6 +67,3 @@ def test_rllib_errors_are_one_line(tmp_path, capsys):
     assert capsys.readouterr().err.startswith(f"error: rllib:{tmp_path}: no readable rllib.json")
     assert main(["train", "--backend", "rllib", "--algo", "mixed", "--out", str(tmp_path)]) == 2
     assert "error: --algo: must be shared or independent (got 'mixed')" in capsys.readouterr().err
-    dispatcher = ["--set", "building.hall_calls=destination", "--set", "env.assigner=agent"]
-    assert main(["train", "--backend", "rllib", *dispatcher, "--out", str(tmp_path)]) == 2
-    assert "error: env.assigner: rllib learns the cars only" in capsys.readouterr().err
