@@ -81,6 +81,9 @@ def assign_registering(building: Any, actions: dict[str, int]) -> dict[str, int]
 FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective, "eta": _eta}
 #: The heuristics every learner is measured against.
 REFERENCE_POLICIES = ("naive", "collective", "eta")
+#: Learners draw their training days from seeds at and above this, never from
+#: evaluation seeds (0.., and 900-902 for learning curves).
+TRAIN_SEED_BASE = 10_000
 
 
 #: The learned dispatchers that ship with egcs, one per bundled building (``dqn:paper``).
@@ -110,19 +113,25 @@ def checkpoint_path(name: str) -> Path:
 
 def check_policy_name(name: str, config: Any = None) -> None:
     """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``. For
-    ``dqn:PATH`` or ``dqn:NAME`` the checkpoint must exist and, given a ``config``, load
-    and fit it (as :func:`config_for` adapts it)."""
+    ``dqn:PATH``, ``dqn:NAME`` or ``rllib:PATH`` the checkpoint must exist and, given a
+    ``config``, load and fit it (as :func:`config_for` adapts it)."""
     if name.startswith("dqn:"):
         path = checkpoint_path(name)
         if config is not None:
-            from baselines.dqn.checkpoint import check_fits, load_model
+            from baselines.dqn.checkpoint import load_model
+            from baselines.fit import check_fits
 
             check_fits(load_model(path), config_for(name, config), name)
         return
     if name.startswith("rllib:"):
+        from baselines.fit import check_fits
         from baselines.rllib import read_run  # lazy: the run file is plain JSON
+        from egcs.assign import DISPATCHER
 
-        read_run(Path(name.removeprefix("rllib:")), name)
+        run = read_run(Path(name.removeprefix("rllib:")), name)
+        if config is not None:
+            dispatcher = DISPATCHER in run["modules"]
+            check_fits(run, config_for(name, config), name, dispatcher=dispatcher)
         return
     if name not in FACTORIES:
         shipped = [f"dqn:{m}" for m in shipped_models()]
@@ -134,11 +143,16 @@ def config_for(name: str, config: Config) -> Config:
     """The config policy ``name`` plays on. A learned policy needs the env's observation
     encoding and action mask it was trained with; the building, traffic, reward and hall
     sensing stay ``config``'s. Heuristics play on ``config`` itself."""
-    if not name.startswith("dqn:"):
-        return config
-    from baselines.dqn.checkpoint import load_model
+    if name.startswith("dqn:"):
+        from baselines.dqn.checkpoint import load_model
 
-    trained = load_model(checkpoint_path(name))["config"]["env"]
+        trained = load_model(checkpoint_path(name))["config"]["env"]
+    elif name.startswith("rllib:"):
+        from baselines.rllib import read_run  # lazy: the run file is plain JSON
+
+        trained = read_run(Path(name.removeprefix("rllib:")), name)["config"]["env"]
+    else:
+        return config
     keys = ("observation", "action_mask")
     return config.replace({f"env.{key}": trained[key] for key in keys})
 

@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policy import REFERENCE_POLICIES, make_policy, run_episode
+from baselines.fit import check_fits
+from baselines.policy import REFERENCE_POLICIES, TRAIN_SEED_BASE, make_policy, run_episode
 from egcs.assign import DISPATCHER
 from egcs.config import Config, ConfigError, config_from_dict, fail
 from egcs.env import ElevatorEnv
@@ -97,12 +98,13 @@ class RLlibObservations(_wrapper_base()):
 
 
 def make_env(env_config: dict[str, Any]) -> Any:
-    """RLlib's env creator: ``env_config["config"]`` is the building as plain data."""
+    """RLlib's env creator: ``env_config["config"]`` is the building as plain data and
+    ``env_config["source"]`` the file it came from (a csv profile's path is relative to it)."""
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
-    return ParallelPettingZooEnv(
-        RLlibObservations(ElevatorEnv(config_from_dict(env_config["config"])))
-    )
+    source = env_config.get("source")
+    config = config_from_dict(env_config["config"], Path(source) if source else None)
+    return ParallelPettingZooEnv(RLlibObservations(ElevatorEnv(config)))
 
 
 def modules_of(config: Config, algo: str) -> dict[str, str]:
@@ -127,9 +129,10 @@ def algorithm_config(config: Config, algo: str, num_env_runners: int, seed: int)
     )
 
     modules = modules_of(config, algo)
+    source = str(config.source) if config.source else None
     return (
         PPOConfig()
-        .environment(ENV_NAME, env_config={"config": config.to_dict()})
+        .environment(ENV_NAME, env_config={"config": config.to_dict(), "source": source})
         .env_runners(num_env_runners=num_env_runners, rollout_fragment_length=250)
         .training(train_batch_size_per_learner=1000, minibatch_size=250, num_epochs=4, gamma=0.99)
         .multi_agent(
@@ -144,7 +147,7 @@ def algorithm_config(config: Config, algo: str, num_env_runners: int, seed: int)
                 }
             )
         )
-        .debugging(seed=seed)
+        .debugging(seed=TRAIN_SEED_BASE + 1000 * seed)  # never an evaluation day
     )
 
 
@@ -162,21 +165,13 @@ class RLlibPolicy:
     def load(cls, path: str | Path, env: Any, name: str | None = None) -> RLlibPolicy:
         """The run folder at ``path`` on ``env`` (``name`` is what errors call it)."""
         _ray()
+        import torch
         from ray.rllib.core.rl_module.rl_module import RLModule
 
         where = name or f"rllib:{path}"
         run = read_run(Path(path), where)
-        trained = config_from_dict(run["config"])
-        config = env.unwrapped.config
-        for key, mine, theirs in (
-            ("building.floors", trained.building.floors, config.building.floors),
-            ("building.cars", trained.n_cars, config.n_cars),
-            ("env.observation", trained.observation, config.observation),
-            ("env.action_mask", trained.env.action_mask, config.env.action_mask),
-            ("env.hall_sensing", trained.env.hall_sensing, config.env.hall_sensing),
-        ):
-            if mine != theirs:
-                raise fail(where, f"trained with {key} {mine}, this env has {theirs}", theirs)
+        check_fits(run, env.unwrapped.config, where, dispatcher=DISPATCHER in run["modules"])
+        torch.set_num_threads(1)  # one process per core when days run side by side
         root = Path(path) / CHECKPOINT / "learner_group" / "learner" / "rl_module"
         loaded = {m: RLModule.from_checkpoint(root / m) for m in set(run["modules"].values())}
         return cls(env, {agent: loaded[m] for agent, m in run["modules"].items()})
@@ -208,6 +203,20 @@ class RLlibPolicy:
             for agent, best in zip(agents, logits.argmax(dim=1).tolist(), strict=True):
                 actions[agent] = int(best)
         return actions
+
+
+def run_record(config: Config, algo: str, steps: int) -> dict[str, Any]:
+    """What ``rllib.json`` says of a run: the building it learned, each agent's module,
+    and the observation it learned from (what :func:`baselines.fit.check_fits` reads)."""
+    return {
+        "format": FORMAT,
+        "algo": algo,
+        "config": config.to_dict(),
+        "modules": modules_of(config, algo),
+        "observation": config.observation,
+        "layout": list(ElevatorEnv(config).observe.layout),
+        "steps": steps,
+    }
 
 
 def read_run(path: Path, where: str) -> dict[str, Any]:
@@ -253,10 +262,7 @@ def train(
     if num_env_runners < 0:
         raise fail("--num-env-runners", "must be an integer >= 0", num_env_runners)
     out.mkdir(parents=True, exist_ok=True)
-    if address:
-        ray.init(address=address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=num_env_runners + 1, include_dashboard=False, log_to_driver=False)
+    started = _start_ray(address, num_env_runners + 1)
     try:
         register_env(ENV_NAME, make_env)
         algorithm = algorithm_config(config, algo, num_env_runners, seed).build_algo()
@@ -294,15 +300,9 @@ def train(
         log[-1]["best"] = True  # the checkpoint kept is the last
         algorithm.save(str((out / CHECKPOINT).resolve()))
     finally:
-        ray.shutdown()
-    run = {
-        "format": FORMAT,
-        "algo": algo,
-        "config": config.to_dict(),
-        "modules": modules,
-        "steps": sampled,
-    }
-    (out / RUN_FILE).write_text(json.dumps(run, indent=2) + "\n")
+        if started:
+            ray.shutdown()
+    (out / RUN_FILE).write_text(json.dumps(run_record(config, algo, sampled), indent=2) + "\n")
     with open(out / "log.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(log[0]))
         writer.writeheader()
@@ -316,17 +316,35 @@ def train(
 
 def run_tasks_on_ray(run: Any, tasks: list[Any], address: str | None, cpus: int) -> list[Any]:
     """``[run(t) for t in tasks]``, each as a Ray task (local Ray with ``cpus`` CPUs, or
-    the cluster at ``address``), in the order given."""
+    the cluster at ``address``), in the order given. A task's own error (a bad
+    checkpoint, say) comes back as it was raised."""
     ray = _ray()
-    started = not ray.is_initialized()
-    if started:
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    from ray.exceptions import RayTaskError
+
+    started = _start_ray(address, cpus)
     try:
         remote = ray.remote(run)
         return ray.get([remote.remote(task) for task in tasks])
+    except RayTaskError as exc:
+        if isinstance(exc.cause, ConfigError):
+            raise exc.cause from None
+        raise
     finally:
         if started:
             ray.shutdown()
+
+
+def _start_ray(address: str | None, cpus: int) -> bool:
+    """Connect to the cluster at ``address``, else start local Ray with ``cpus`` CPUs,
+    unless Ray is running in this process already; return whether this call started it."""
+    ray = _ray()
+    if ray.is_initialized():
+        return False
+    if not address:
+        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+        return True
+    try:
+        ray.init(address=address, log_to_driver=False)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise fail("--address", f"cannot connect to a Ray cluster there ({exc})", address) from None
+    return True

@@ -8,6 +8,10 @@ prints one table (mean wait, p95 wait, mean total time, kWh a day, Wh per passen
 draws the trade-off (mean wait against kWh) as ``energy_tradeoff.png`` in ``--out``.
 
     python benchmarks/energy_tradeoff.py [--weights 0,1000,4000] [--steps 200000]
+                                         [--hp key=value ...] [--out runs/energy_tradeoff]
+
+``--hp`` sets a hyperparameter of every run (``baselines.dqn.train.DQNConfig``), e.g.
+``idle_only_when_quiet=false``.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import egcs
 from baselines.dqn.train import DQNConfig, train
 from baselines.evaluate import evaluate, parse_seeds
 from baselines.policy import REFERENCE_POLICIES
+from egcs.config import parse_assignment
 
 COLUMNS = ("mean_wait_s", "p95_wait_s", "mean_total_s", "energy_kwh", "energy_wh_per_passenger")
 
@@ -34,7 +39,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200_000)
     parser.add_argument("--seeds", default="0:10")
     parser.add_argument("--out", default="runs/energy_tradeoff")
+    parser.add_argument("--hp", action="append", default=[], help="key=value for every run")
     args = parser.parse_args()
+    hp = DQNConfig(steps=args.steps).replace(dict(parse_assignment(a, "--hp") for a in args.hp))
     weights = [float(w) for w in args.weights.split(",")]
     cfg = egcs.load_config(args.config)
     out = Path(args.out)
@@ -44,13 +51,14 @@ def main() -> None:
         if not trained(run, args.steps):
             training = cfg.replace({"env.reward": "waiting", "env.energy_weight_s_per_kwh": w})
             start = time.perf_counter()
-            train(training, DQNConfig(steps=args.steps), run, progress=False)
+            train(training, hp, run, progress=False)
             print(f"w = {w:g} s/kWh: trained in {(time.perf_counter() - start) / 60:.1f} min")
         labels[f"dqn:{run}"] = f"dqn, w = {w:g} s/kWh"
     results, _ = evaluate(cfg, list(labels), parse_seeds(args.seeds), progress=False)
     print(
         f"\n{date.today()}, {platform.machine()}, Python {platform.python_version()}, "
         f"{args.config}, seeds {args.seeds}, {args.steps} training steps each"
+        + "".join(f", {a}" for a in args.hp)
     )
     print(f"{'policy':<28}" + "".join(f"{c:>24}" for c in COLUMNS))
     points = []

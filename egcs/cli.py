@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from egcs.config import ConfigError, bundled_configs, load_config, parse_assignment
+from egcs.config import ConfigError, bundled_configs, fail, load_config, parse_assignment
 from egcs.metrics import json_safe
 
 PAPER_LOG = (
@@ -149,7 +149,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds)
     policies = _policy_names(args.policies, "--policies")
     window = parse_window(args.window) if args.window else None
-    backend = "ray" if args.address else args.backend
+    if args.address and args.backend == "local":
+        raise fail("--address", "runs the days on Ray, not with --backend local", args.address)
+    backend = args.backend or ("ray" if args.address else "local")
     results, runs = evaluate(
         cfg,
         policies,
@@ -305,7 +307,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--backend",
         choices=["local", "ray"],
-        default="local",
         help="a local process pool (default) or Ray tasks (pip install 'egcs[ray]')",
     )
     p.add_argument("--address", help="run the days on this Ray cluster (implies --backend ray)")

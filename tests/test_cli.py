@@ -137,3 +137,29 @@ def test_simulate_does_not_import_torch_or_matplotlib():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip().splitlines()[-1] == "False False"
+
+
+@pytest.mark.parametrize(
+    ("sets", "message"),
+    [
+        (["building.floors=10"], "trained for 8 floors, this building has 10 (got 10)"),
+        (["env.hall_sensing=buttons"], "trained with env.hall_sensing counts, this env has"),
+        (
+            ["building.hall_calls=destination", "env.assigner=agent"],
+            "error: env.assigner: rllib:",
+        ),
+    ],
+)
+def test_an_rllib_run_for_another_building_is_refused_before_any_day(
+    sets, message, tmp_path, capsys
+):
+    """Ray is not needed to read a run's record: the check is the DQN's own."""
+    from baselines.rllib import RUN_FILE, run_record
+
+    trained = load_config("office_4car", {"env.action_mask": "constrained"})
+    (tmp_path / RUN_FILE).write_text(json.dumps(run_record(trained, "shared", 1000)))
+    args = ["evaluate", "--config", "office_4car", "--policies", f"rllib:{tmp_path}"]
+    sets = [a for s in sets for a in ("--set", s)]
+    assert main([*args, *sets, "--seeds", "0:1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "evaluate:" not in err

@@ -4,37 +4,57 @@ without it unless ``EGCS_RAY_TESTS=1``, which makes its absence a failure."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 
 import pytest
 
+from baselines.evaluate import parse_seeds
 from egcs.cli import main
+from egcs.config import ConfigError
 
 ray = pytest.importorskip("ray") if not os.environ.get("EGCS_RAY_TESTS") else __import__("ray")
 
 
 @pytest.mark.parametrize(
-    ("config", "sets"),
-    [("paper", []), ("office_4car", ["--set", "building.cars=2"])],
+    ("config", "sets", "algo"),
+    [
+        ("paper", [], "shared"),
+        ("office_4car", ["--set", "building.cars=2"], "shared"),
+        ("office_4car", ["--set", "building.cars=2"], "independent"),
+    ],
 )
-def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, tmp_path, capsys):
+def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, algo, tmp_path, capsys):
     out = tmp_path / "run"
-    args = ["train", "--backend", "rllib", "--config", config, *sets, "--steps", "2000"]
-    assert main([*args, "--out", str(out), "--set", "env.action_mask=constrained"]) == 0
+    args = ["train", "--backend", "rllib", "--algo", algo, "--config", config, *sets]
+    mask = ["--set", "env.action_mask=constrained"]
+    assert main([*args, *mask, "--steps", "2000", "--out", str(out)]) == 0
     assert "policy rllib:" in capsys.readouterr().out
     assert (out / "rllib.json").is_file() and (out / "learning_curve.png").is_file()
-    log = (out / "log.csv").read_text().splitlines()
-    assert log[0].startswith("step,iteration,eval_mean_total_s") and len(log) == 2
-    policies = f"naive,rllib:{out}"
-    evaluate = ["evaluate", "--config", config, *sets, "--set", "env.action_mask=constrained"]
-    assert main([*evaluate, "--policies", policies, "--seeds", "0:1", "--json"]) == 0
+    modules = json.loads((out / "rllib.json").read_text())["modules"]
+    assert len(set(modules.values())) == (1 if algo == "shared" else len(modules))
+    with open(out / "log.csv") as f:
+        log = list(csv.DictReader(f))
+    assert len(log) == 1 and int(log[0]["iteration"]) == 2
+    # the checkpoint plays the held-out days exactly as the trained modules did, on the
+    # building as given (the run's mask comes with it, as for dqn:PATH)
+    evaluate = ["evaluate", "--config", config, *sets, "--policies", f"naive,rllib:{out}"]
+    assert main([*evaluate, "--seeds", "900:903", "--json"]) == 0
     results = json.loads(capsys.readouterr().out)
-    learned = results["policies"][f"rllib:{out}"]["per_seed"][0]
-    assert (
-        learned["passengers"]
-        == learned["delivered"] + learned["abandoned"] + learned["undelivered"]
-    )
+    learned = results["policies"][f"rllib:{out}"]["mean"]["mean_total_s"]
+    assert learned == float(log[0]["eval_mean_total_s"])
+    simulate = ["simulate", "--config", config, *sets, "--policy", f"rllib:{out}", "--json"]
+    assert main([*simulate, "--seed", "900"]) == 0
+    day, first = json.loads(capsys.readouterr().out), results["policies"][f"rllib:{out}"]
+    assert {key: day[key] for key in first["per_seed"][0]} == first["per_seed"][0]
+
+
+def test_a_tasks_own_error_comes_back_as_raised():
+    from baselines.rllib import run_tasks_on_ray
+
+    with pytest.raises(ConfigError, match="^--seeds: must be"):
+        run_tasks_on_ray(parse_seeds, ["0:x"], None, 1)
 
 
 def test_the_dispatcher_learns_beside_the_cars(tmp_path, capsys):

@@ -18,8 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from egcs.config import Config, fail, load_config
-from egcs.observations import OBSERVATIONS
+from egcs.config import fail
 
 FORMAT = "egcs-dqn/2"  # model.pt
 STATE_FORMAT = "egcs-dqn-state/3"  # state.pt: the pickled run, whose classes change
@@ -62,42 +61,3 @@ def load_model(path: str | Path) -> dict[str, Any]:
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise fail("checkpoint", f"not an {FORMAT} checkpoint", str(file))
     return payload
-
-
-def check_car_agents(config: Config, where: str) -> None:
-    """The DQN learns the cars: refuse a building whose passengers wait for a
-    ``dispatcher`` agent (destination control with ``env.assigner: agent``)."""
-    if config.dispatcher_agent:
-        what = f"{where} learns the cars only: give the building an assigner, etd or nearest"
-        raise fail("env.assigner", what, "agent")
-
-
-def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
-    """Refuse a checkpoint trained for another building size, hall calls, hall sensing,
-    action mask or observation layout, or a building it cannot play alone."""
-    check_car_agents(config, where)
-    trained = load_config(payload["config"])
-    if trained.building.hall_calls != config.building.hall_calls:
-        mine, theirs = trained.building.hall_calls, config.building.hall_calls
-        raise fail(where, f"trained with {mine} hall calls, this building has {theirs}", theirs)
-    for key in ("hall_sensing", "action_mask"):
-        mine, theirs = getattr(trained.env, key), getattr(config.env, key)
-        if mine != theirs:
-            raise fail(where, f"trained with env.{key} {mine}, this env has {theirs}", theirs)
-    if trained.building.floors != config.building.floors:
-        raise fail(
-            where,
-            f"trained for {trained.building.floors} floors, this building has "
-            f"{config.building.floors}",
-            config.building.floors,
-        )
-    if payload["algo"] == "independent" and trained.n_cars != config.n_cars:
-        raise fail(where, f"one network per car for {trained.n_cars} cars", config.n_cars)
-    layout = OBSERVATIONS[payload["observation"]](config).layout
-    if list(layout) != list(payload["layout"]):
-        raise fail(
-            where,
-            f"observation layout differs from the one trained on ({payload['observation']}, "
-            f"{len(payload['layout'])} values)",
-            len(layout),
-        )

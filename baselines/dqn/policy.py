@@ -13,9 +13,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from baselines.dqn.checkpoint import check_fits, load_model
+from baselines.dqn.checkpoint import load_model
 from baselines.dqn.network import QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
+from baselines.fit import check_fits
 from egcs.sim import Action
 
 

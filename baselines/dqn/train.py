@@ -30,7 +30,6 @@ from baselines.dqn.checkpoint import (
     MODEL,
     STATE,
     STATE_FORMAT,
-    check_car_agents,
     save_atomic,
     versions,
 )
@@ -39,7 +38,8 @@ from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
-from baselines.policy import REFERENCE_POLICIES, make_policy, run_episode
+from baselines.fit import check_car_agents
+from baselines.policy import REFERENCE_POLICIES, TRAIN_SEED_BASE, make_policy, run_episode
 from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS
@@ -47,8 +47,6 @@ from egcs.observations import OBSERVATIONS
 from egcs.sim import Action
 from egcs.traffic import generate
 
-#: Training days are drawn from seeds at and above this, never from evaluation seeds.
-TRAIN_SEED_BASE = 10_000
 #: Drawn beside the learner in ``learning_curve.png``, played on the same held-out days.
 CURVE = "learning_curve.png"
 
