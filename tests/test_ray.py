@@ -53,7 +53,7 @@ def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, algo, t
 def test_a_tasks_own_error_comes_back_as_raised():
     from baselines.rllib import run_tasks_on_ray
 
-    with pytest.raises(ConfigError, match="^--seeds: must be"):
+    with pytest.raises(ConfigError, match="^--seeds: must look like"):
         run_tasks_on_ray(parse_seeds, ["0:x"], None, 1)
 
 
