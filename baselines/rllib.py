@@ -252,9 +252,14 @@ def train(
     """Train until ``steps`` env steps were sampled, with progress on stderr; every
     ``eval_every`` iterations and at the end, log the greedy policy's held-out
     ``metric``; save the run folder ``out``. Local Ray by default, the cluster at
-    ``address`` if given."""
+    ``address`` if given. Torch runs one thread a process: a small network gains
+    nothing from more, and spinning threads of several processes on few cores slowed
+    sampling thirtyfold here."""
     ray = _ray()
+    import torch
     from ray.tune.registry import register_env
+
+    torch.set_num_threads(1)
 
     modules = modules_of(config, algo)
     if steps < 1:
@@ -340,8 +345,9 @@ def _start_ray(address: str | None, cpus: int) -> bool:
     ray = _ray()
     if ray.is_initialized():
         return False
-    if not address:
-        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    if not address:  # the workers' torch, one thread each, as this process's
+        threads = {"env_vars": {"OMP_NUM_THREADS": "1"}}
+        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False, runtime_env=threads)
         return True
     try:
         ray.init(address=address, log_to_driver=False)
