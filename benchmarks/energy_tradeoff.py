@@ -29,7 +29,8 @@ from baselines.evaluate import evaluate, parse_seeds
 from baselines.policy import REFERENCE_POLICIES
 from egcs.config import parse_assignment
 
-COLUMNS = ("mean_wait_s", "p95_wait_s", "mean_total_s", "energy_kwh", "energy_wh_per_passenger")
+COLUMNS = ("undelivered", "mean_wait_s", "p95_wait_s", "mean_total_s", "energy_kwh")
+COLUMNS += ("energy_wh_per_passenger",)
 
 
 def main() -> None:
