@@ -3,9 +3,10 @@
 Trains one shared DQN on ``office_4car`` per ``env.energy_weight_s_per_kwh`` (the
 ``waiting`` reward plus w × kWh, DESIGN.md §8), with the same settings and budget for
 each (a run folder whose log already reaches ``--steps`` is reused), then evaluates them
-beside naive, collective and eta on held-out seeds 0..9 and
-prints one table (mean wait, p95 wait, mean total time, kWh a day, Wh per passenger) and
-draws the trade-off (mean wait against kWh) as ``energy_tradeoff.png`` in ``--out``.
+beside naive, collective and eta on held-out seeds 0..9, prints one table (passengers
+left undelivered, mean wait, p95 wait, mean total time, kWh a day, Wh per delivered
+passenger) and draws the trade-off (mean wait against kWh) as ``energy_tradeoff.png`` in
+``--out``.
 
     python benchmarks/energy_tradeoff.py [--weights 0,1000,4000] [--steps 200000]
                                          [--hp key=value ...] [--out runs/energy_tradeoff]
