@@ -267,7 +267,7 @@ def train(
     if num_env_runners < 0:
         raise fail("--num-env-runners", "must be an integer >= 0", num_env_runners)
     out.mkdir(parents=True, exist_ok=True)
-    started = _start_ray(address, num_env_runners + 1)
+    started = start_ray(address, num_env_runners + 1)
     try:
         register_env(ENV_NAME, make_env)
         algorithm = algorithm_config(config, algo, num_env_runners, seed).build_algo()
@@ -326,7 +326,7 @@ def run_tasks_on_ray(run: Any, tasks: list[Any], address: str | None, cpus: int)
     ray = _ray()
     from ray.exceptions import RayTaskError
 
-    started = _start_ray(address, cpus)
+    started = start_ray(address, cpus)
     try:
         remote = ray.remote(run)
         return ray.get([remote.remote(task) for task in tasks])
@@ -339,7 +339,7 @@ def run_tasks_on_ray(run: Any, tasks: list[Any], address: str | None, cpus: int)
             ray.shutdown()
 
 
-def _start_ray(address: str | None, cpus: int) -> bool:
+def start_ray(address: str | None, cpus: int) -> bool:
     """Connect to the cluster at ``address``, else start local Ray with ``cpus`` CPUs,
     unless Ray is running in this process already; return whether this call started it."""
     ray = _ray()

@@ -33,11 +33,13 @@ def dqn_steps_per_s(config: egcs.Config, steps: int) -> float:
 
 def rllib_steps_per_s(config: egcs.Config, steps: int, runners: int) -> float:
     import ray
+    import torch
     from ray.tune.registry import register_env
 
-    from baselines.rllib import ENV_NAME, algorithm_config, make_env
+    from baselines.rllib import ENV_NAME, algorithm_config, make_env, start_ray
 
-    ray.init(num_cpus=runners + 1, include_dashboard=False, log_to_driver=False)
+    torch.set_num_threads(1)  # as egcs train --backend rllib runs it
+    start_ray(None, runners + 1)
     try:
         register_env(ENV_NAME, make_env)
         algorithm = algorithm_config(config, "shared", runners, seed=0).build_algo()
