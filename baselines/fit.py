@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from egcs.assign import DISPATCHER
 from egcs.config import Config, fail, load_config
 from egcs.observations import OBSERVATIONS
 
@@ -17,14 +18,13 @@ def check_car_agents(config: Config, where: str) -> None:
         raise fail("env.assigner", what, "agent")
 
 
-def check_fits(
-    payload: dict[str, Any], config: Config, where: str, dispatcher: bool = False
-) -> None:
+def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     """Refuse a learned policy (``payload``: its training ``config`` as data, ``algo``,
-    ``observation`` and ``layout``) trained for another building size, hall calls, hall
-    sensing, action mask or observation layout, or a building it cannot play alone (one
-    that waits for a ``dispatcher`` agent, unless the policy has one)."""
-    if not dispatcher:
+    ``observation``, ``layout`` and, for an RLlib run, each agent's ``modules``) trained
+    for another building size, hall calls, hall sensing, action mask or observation
+    layout, or a building it cannot play alone (one that waits for a ``dispatcher``
+    agent, unless the policy has a module for it)."""
+    if DISPATCHER not in payload.get("modules", ()):
         check_car_agents(config, where)
     trained = load_config(payload["config"])
     if trained.building.hall_calls != config.building.hall_calls:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
 from egcs.config import Config, ConfigError
+from egcs.env import ElevatorEnv
 
 Observations = dict[str, dict[str, np.ndarray]]
 Infos = dict[str, dict[str, Any]]
@@ -81,8 +83,10 @@ def assign_registering(building: Any, actions: dict[str, int]) -> dict[str, int]
 FACTORIES = {"random": RandomPolicy, "naive": _naive, "collective": _collective, "eta": _eta}
 #: The heuristics every learner is measured against.
 REFERENCE_POLICIES = ("naive", "collective", "eta")
+#: The held-out days of a learner's curve and checkpoint choice.
+HELD_OUT_SEEDS = (900, 901, 902)
 #: Learners draw their training days from seeds at and above this, never from
-#: evaluation seeds (0.., and 900-902 for learning curves).
+#: evaluation seeds (0.. and :data:`HELD_OUT_SEEDS`).
 TRAIN_SEED_BASE = 10_000
 
 
@@ -111,6 +115,11 @@ def checkpoint_path(name: str) -> Path:
     )
 
 
+def rllib_folder(name: str) -> Path:
+    """The run folder behind ``rllib:PATH``."""
+    return Path(name.removeprefix("rllib:"))
+
+
 def check_policy_name(name: str, config: Any = None) -> None:
     """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``. For
     ``dqn:PATH``, ``dqn:NAME`` or ``rllib:PATH`` the checkpoint must exist and, given a
@@ -126,12 +135,10 @@ def check_policy_name(name: str, config: Any = None) -> None:
     if name.startswith("rllib:"):
         from baselines.fit import check_fits
         from baselines.rllib import read_run  # lazy: the run file is plain JSON
-        from egcs.assign import DISPATCHER
 
-        run = read_run(Path(name.removeprefix("rllib:")), name)
+        run = read_run(rllib_folder(name), name)
         if config is not None:
-            dispatcher = DISPATCHER in run["modules"]
-            check_fits(run, config_for(name, config), name, dispatcher=dispatcher)
+            check_fits(run, config_for(name, config), name)
         return
     if name not in FACTORIES:
         shipped = [f"dqn:{m}" for m in shipped_models()]
@@ -150,7 +157,7 @@ def config_for(name: str, config: Config) -> Config:
     elif name.startswith("rllib:"):
         from baselines.rllib import read_run  # lazy: the run file is plain JSON
 
-        trained = read_run(Path(name.removeprefix("rllib:")), name)["config"]["env"]
+        trained = read_run(rllib_folder(name), name)["config"]["env"]
     else:
         return config
     keys = ("observation", "action_mask")
@@ -171,8 +178,18 @@ def make_policy(name: str, env: Any, seed: int | None = 0) -> Policy:
     if name.startswith("rllib:"):
         from baselines.rllib import RLlibPolicy  # lazy: ray only when needed
 
-        return RLlibPolicy.load(Path(name.removeprefix("rllib:")), env, name)
+        return RLlibPolicy.load(rllib_folder(name), env, name)
     return FACTORIES[name](env, seed)
+
+
+def play_days(config: Config, make: Callable[[Any], Policy], seeds: Sequence[int]) -> list[dict]:
+    """The DESIGN.md §6 metrics of ``make(env)``'s policy on each day of ``seeds``, each
+    played on a fresh env of ``config``."""
+    days = []
+    for seed in seeds:
+        env = ElevatorEnv(config)
+        days.append(run_episode(env, make(env), seed=seed))
+    return days
 
 
 def run_episode(

@@ -29,10 +29,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from baselines.fit import check_fits
-from baselines.policy import REFERENCE_POLICIES, TRAIN_SEED_BASE, make_policy, run_episode
+from baselines.policy import (
+    HELD_OUT_SEEDS,
+    REFERENCE_POLICIES,
+    TRAIN_SEED_BASE,
+    make_policy,
+    play_days,
+)
 from egcs.assign import DISPATCHER
 from egcs.config import Config, ConfigError, config_from_dict, fail
 from egcs.env import ElevatorEnv
@@ -41,8 +49,6 @@ FORMAT = "egcs-rllib/1"
 ENV_NAME = "egcs"
 RUN_FILE = "rllib.json"
 CHECKPOINT = "checkpoint"
-#: Held-out days of the learning curve (training draws its days from other seeds).
-EVAL_SEEDS = (900, 901, 902)
 
 
 def _ray() -> Any:
@@ -55,18 +61,10 @@ def _ray() -> Any:
     return ray
 
 
-def _wrapper_base() -> type:
-    from pettingzoo.utils.wrappers import BaseParallelWrapper
-
-    return BaseParallelWrapper
-
-
-class RLlibObservations(_wrapper_base()):
+class RLlibObservations(BaseParallelWrapper):
     """The env with each observation's ``observation`` key named ``observations``."""
 
     def __init__(self, env: ElevatorEnv) -> None:
-        import gymnasium as gym
-
         super().__init__(env)
         self._spaces = {
             agent: gym.spaces.Dict(
@@ -170,7 +168,7 @@ class RLlibPolicy:
 
         where = name or f"rllib:{path}"
         run = read_run(Path(path), where)
-        check_fits(run, env.unwrapped.config, where, dispatcher=DISPATCHER in run["modules"])
+        check_fits(run, env.unwrapped.config, where)
         torch.set_num_threads(1)  # one process per core when days run side by side
         root = Path(path) / CHECKPOINT / "learner_group" / "learner" / "rl_module"
         loaded = {m: RLModule.from_checkpoint(root / m) for m in set(run["modules"].values())}
@@ -230,12 +228,8 @@ def read_run(path: Path, where: str) -> dict[str, Any]:
 
 
 def held_out(config: Config, make: Any, metric: str) -> float:
-    """Mean ``metric`` of ``make(env)``'s policy over :data:`EVAL_SEEDS`."""
-    days = []
-    for seed in EVAL_SEEDS:
-        env = ElevatorEnv(config)
-        days.append(run_episode(env, make(env), seed=seed)[metric])
-    return float(np.mean(days))
+    """Mean ``metric`` of ``make(env)``'s policy over the held-out days."""
+    return float(np.mean([day[metric] for day in play_days(config, make, HELD_OUT_SEEDS)]))
 
 
 def train(
@@ -276,12 +270,12 @@ def train(
             for name in REFERENCE_POLICIES
         }
         log: list[dict[str, Any]] = []
-        sampled, iteration, started = 0, 0, time.perf_counter()
+        sampled, iteration, clock_start = 0, 0, time.perf_counter()
         while sampled < steps:
             result = algorithm.train()
             iteration += 1
             sampled = int(result["env_runners"]["num_env_steps_sampled_lifetime"])
-            wall = time.perf_counter() - started
+            wall = time.perf_counter() - clock_start
             print(
                 f"rllib {algo}: iteration {iteration}, step {sampled}/{steps}, "
                 f"{sampled / wall:.0f} steps/s",
@@ -314,7 +308,7 @@ def train(
         writer.writerows(log)
     from baselines.plots import learning_curve  # lazy: matplotlib
 
-    title = f"{config.name}: {algo} PPO (RLlib), held-out days {list(EVAL_SEEDS)}"
+    title = f"{config.name}: {algo} PPO (RLlib), held-out days {list(HELD_OUT_SEEDS)}"
     learning_curve(log, metric, reference, title, out / "learning_curve.png")
     return {"steps": sampled, "last_eval": log[-1][f"eval_{metric}"], "wall_s": log[-1]["wall_s"]}
 

@@ -384,7 +384,7 @@ class ElevatorEnv(ParallelEnv):
         """The dispatcher's state infos: whether it decides now, and the floors of the
         passenger it assigns (0 when nobody registers)."""
         sim = self.sim
-        pid = sim.registering if self.has_dispatcher else None
+        pid = sim.registering
         return {
             "deciding": pid is not None,
             "origin": 0 if pid is None else sim.origin[pid],

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import supersuit as ss
-from conftest import T0, make_config, recount
+from conftest import T0, check_building, make_config, recount
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import egcs
@@ -201,7 +201,8 @@ def test_nobody_is_lost_and_the_reward_identity_holds(assigner, policy):
     )
     env = egcs.parallel_env(cfg)
     m = run_episode(env, make_policy(policy, env, seed=1), seed=1)
-    assert m["passengers"] == m["delivered"] + m["abandoned"] + m["undelivered"] > 100
+    assert m["passengers"] > 100
+    check_building(env.sim)  # every passenger where their status says, pickups agreeing
     waited = [r for r in records(env.sim) if r["status"] in ("waiting", "abandoned")]
     assert all(r["car"] != "" for r in waited)  # everyone has their car from arrival on
     assert m["episode_return"] == pytest.approx(-recount(env.sim, m)["system"], rel=1e-9)

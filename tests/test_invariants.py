@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import recount
+from conftest import check_building, recount
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import egcs
 from baselines import make_policy, run_episode
 from egcs.metrics import records
-from egcs.sim import Direction, Phase, Status
 
 buildings = st.fixed_dictionaries(
     {
@@ -62,35 +61,6 @@ def configs(draw) -> tuple[dict, dict | None]:
     b = draw(st.floats(a + 10.0, a + length / 2))
     window = draw(st.sampled_from([None, {"start_s": a, "end_s": b}, {"start_s": a}, {"end_s": b}]))
     return overrides, window
-
-
-def check_building(sim) -> None:
-    """Where each passenger is, by status, agrees with the queues and the cars (and, under
-    destination control, with each car's count of the passengers it was given)."""
-    queued = {p for d in (Direction.UP, Direction.DOWN) for q in sim.queues[d] for p in q}
-    if sim.registering is not None:  # arrived, waiting for the dispatcher's car
-        assert sim.registering not in queued and sim.car_of[sim.registering] == -1
-        queued.add(sim.registering)
-    if sim.destination_control:
-        for car in sim.cars:
-            for d in (Direction.UP, Direction.DOWN):
-                given = [sum(sim.car_of[p] == car.index for p in q) for q in sim.queues[d]]
-                assert car.pickups[d] == given
-    aboard = {p: car.index for car in sim.cars for p in car.riders}
-    for p, status in enumerate(sim.status):
-        assert (status == Status.WAITING) == (p in queued), p
-        assert (status == Status.RIDING) == (p in aboard), p
-        if p in aboard:
-            assert sim.car_of[p] == aboard[p]
-    for car in sim.cars:
-        assert len(car.riders) <= sim.capacity_persons
-        assert car.load_kg == pytest.approx(sum(sim.weight_kg[p] for p in car.riders), abs=1e-6)
-        assert car.load_kg <= sim.capacity_kg + 1e-9
-        assert 1 <= car.floor <= sim.floors
-        if car.phase == Phase.DOORS:
-            assert car.motion == Direction.NONE, "doors open while moving"
-            assert all(sim.destination[p] != car.floor for p in car.riders)
-    assert sim.n_deciding == sum(c.deciding for c in sim.cars)
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -39,7 +39,13 @@ from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
 from baselines.fit import check_car_agents
-from baselines.policy import REFERENCE_POLICIES, TRAIN_SEED_BASE, make_policy, run_episode
+from baselines.policy import (
+    HELD_OUT_SEEDS,
+    REFERENCE_POLICIES,
+    TRAIN_SEED_BASE,
+    make_policy,
+    play_days,
+)
 from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS
@@ -147,7 +153,7 @@ class DQNConfig:
     lit (``baselines.dqn.parking``; needs the ``group`` observation)."""
     eval_every: int = 25_000
     """Building steps between evaluations and checkpoints."""
-    eval_seeds: tuple[int, ...] = (900, 901, 902)
+    eval_seeds: tuple[int, ...] = HELD_OUT_SEEDS
     """Held-out days for the periodic evaluation and for keeping the best networks
     (never trained on, and apart from the seeds 0..9 that final evaluations use)."""
     eval_metric: str = "mean_total_s"
@@ -398,11 +404,7 @@ class Run:
 
     def held_out(self, make: Any, config: Config) -> list[dict[str, Any]]:
         """The metrics of ``make(env)``'s policy on each held-out day of ``config``."""
-        days = []
-        for seed in self.hp.eval_seeds:
-            env = ElevatorEnv(config)
-            days.append(run_episode(env, make(env), seed=seed))
-        return days
+        return play_days(config, make, self.hp.eval_seeds)
 
     def evaluate(self) -> float:
         """The greedy policy's ``eval_metric`` on the held-out days; a policy that leaves
