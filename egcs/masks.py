@@ -41,24 +41,21 @@ def constrained_mask(sim: Simulator, index: int) -> Mask:
     car = sim.cars[index]
     if not car.deciding:
         return legal
-    here, calls = car.floor, car.calls
-
-    def waiting(direction: Direction) -> int:  # whom this car may take here
-        return sim.waiting_for(index, here, direction)
-
+    here, calls, waiting = car.floor, car.calls, sim.waiting_for  # whom it may take here
     allowed = [False] * len(Action)
     if calls[here]:  # a rider wants off here: stop and open, serving our way
         allowed[OPEN[served(here, sim.floors, car.motion or car.direction)]] = True
     elif car.riders:
         if car.phase == Phase.MOVING:
             allowed[MOVE[car.motion]] = True
-            allowed[OPEN[car.motion]] = bool(waiting(car.motion)) and sim.has_room(index)
+            take = waiting(index, here, car.motion) and sim.has_room(index)
+            allowed[OPEN[car.motion]] = bool(take)
         else:
             allowed[MOVE[_towards_riders(car.floor, car.direction, calls)]] = True
     else:
         # an empty car takes anyone: every passenger fits in it (car.capacity_kg)
-        allowed[Action.OPEN_UP] = bool(waiting(Direction.UP))
-        allowed[Action.OPEN_DOWN] = bool(waiting(Direction.DOWN))
+        allowed[Action.OPEN_UP] = bool(waiting(index, here, Direction.UP))
+        allowed[Action.OPEN_DOWN] = bool(waiting(index, here, Direction.DOWN))
         if car.phase == Phase.MOVING:
             allowed[MOVE[car.motion]] = True
         else:
