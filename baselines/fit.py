@@ -20,11 +20,16 @@ def check_car_agents(config: Config, where: str) -> None:
 
 def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     """Refuse a learned policy (``payload``: its training ``config`` as data, ``algo``,
-    ``observation``, ``layout`` and, for an RLlib run, each agent's ``modules``) trained
+    ``observation``, ``layout``, for an RLlib run each agent's ``modules``, and for a DQN
+    dispatcher the heuristic ``cars`` it was trained beside) trained
     for another building size, hall calls, hall sensing, action mask or observation
     layout, or a building it cannot play alone (one that waits for a ``dispatcher``
     agent, unless the policy has a module for it)."""
-    if DISPATCHER not in payload.get("modules", ()):
+    dispatcher_only = bool(payload.get("cars"))  # a DQN dispatcher beside heuristic cars
+    if dispatcher_only and not config.dispatcher_agent:
+        what = "plays the dispatcher agent: give the building env.assigner agent"
+        raise fail(where, what, config.env.assigner)
+    if not dispatcher_only and DISPATCHER not in payload.get("modules", ()):
         check_car_agents(config, where)
     trained = load_config(payload["config"])
     if trained.building.hall_calls != config.building.hall_calls:
@@ -43,6 +48,8 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
         )
     if payload["algo"] == "independent" and trained.n_cars != config.n_cars:
         raise fail(where, f"one network per car for {trained.n_cars} cars", config.n_cars)
+    if dispatcher_only and trained.n_cars != config.n_cars:
+        raise fail(where, f"a dispatcher of {trained.n_cars} cars", config.n_cars)
     layout = OBSERVATIONS[payload["observation"]](config).layout
     if list(layout) != list(payload["layout"]):
         raise fail(

@@ -95,14 +95,24 @@ def etd_cost(
     return own + delay
 
 
-def etd(building: BuildingView, origin: int, destination: int) -> int:
-    """The car with the least :func:`etd_cost`."""
+def etd_estimates(
+    building: BuildingView, origin: int, destination: int
+) -> tuple[list[float], list[int]]:
+    """Each car's :func:`etd_cost` (seconds) for the passenger ``origin`` → ``destination``,
+    and the cars that may take them (those a load at the call does not fill yet)."""
     pickup, drop = _call(origin, destination)
     assigned = [building.assigned(i) for i in range(building.n_cars)]
-    return min(
-        _open_cars(building, pickup, assigned),
-        key=lambda i: (etd_cost(building, building.car(i), pickup, drop, assigned[i]), i),
-    )
+    costs = [
+        etd_cost(building, building.car(i), pickup, drop, assigned[i])
+        for i in range(building.n_cars)
+    ]
+    return costs, _open_cars(building, pickup, assigned)
+
+
+def etd(building: BuildingView, origin: int, destination: int) -> int:
+    """The car with the least :func:`etd_cost`."""
+    costs, cars = etd_estimates(building, origin, destination)
+    return min(cars, key=lambda i: (costs[i], i))
 
 
 #: The heuristic assigners by ``env.assigner`` name.

@@ -53,9 +53,9 @@ class ElevatorEnv(ParallelEnv):
     ``paper`` or ``group`` (see :mod:`egcs.observations`), the hall features as
     ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the mask ``legal`` or
     ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`). ``state()`` is the
-    whole building. The ``dispatcher`` sees the registering passenger and the whole
-    building, with a mask of the cars it may choose (every car while someone registers,
-    only the first otherwise).
+    whole building. The ``dispatcher`` sees the registering passenger, each car's ETD
+    estimate for them, and the whole building, with a mask of the cars it may choose
+    (every car while someone registers, only the first otherwise).
 
     ## Rewards
     One team reward, the same for every car: minus the cost the step added, times

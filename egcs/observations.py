@@ -50,11 +50,14 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from egcs.assign import etd_estimates
 from egcs.config import Config
-from egcs.sim import NOMINAL_PASSENGER_KG, Direction, Phase, Simulator
+from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, Direction, Phase, Simulator
 
 #: Hall-call ages are divided by this and capped at 1 (seconds).
 AGE_SCALE_S = 300.0
+#: An ETD estimate of this many seconds reads 0.5 in the dispatcher's observation.
+ETD_SCALE_S = 100.0
 DAY_S = 86400.0
 
 
@@ -245,23 +248,31 @@ class GlobalState:
 class DispatcherObservation:
     """What the ``dispatcher`` agent sees (destination control, ``assigner: agent``): the
     registering passenger, ``(origin - 1) / (F - 1)``, ``(destination - 1) / (F - 1)`` and
-    1 while one registers (all 0 otherwise), then the :class:`GlobalState`."""
+    1 while one registers; then per car the estimate ``etd`` decides on, its
+    :func:`~egcs.assign.etd_cost` ``t`` seconds as ``t / (t + ETD_SCALE_S)``, and 1 if the
+    car may take them (a load waiting at the call does not fill it); all 0 while nobody
+    registers. Then the :class:`GlobalState`."""
 
     def __init__(self, config: Config) -> None:
         self.state = GlobalState(config)
         self.span = config.building.floors - 1
-        low = np.concatenate([np.zeros(3, dtype=np.float32), self.state.space.low])
-        high = np.concatenate([np.ones(3, dtype=np.float32), self.state.space.high])
+        self.head = 3 + 2 * config.building.cars
+        low = np.concatenate([np.zeros(self.head, dtype=np.float32), self.state.space.low])
+        high = np.concatenate([np.ones(self.head, dtype=np.float32), self.state.space.high])
         self.space = spaces.Box(low, high)
 
     def __call__(self, sim: Simulator) -> np.ndarray:
+        x = np.zeros(self.space.shape, dtype=np.float32)
         pid = sim.registering
-        if pid is None:
-            passenger = [0.0, 0.0, 0.0]
-        else:
-            span = self.span
-            passenger = [(sim.origin[pid] - 1) / span, (sim.destination[pid] - 1) / span, 1.0]
-        return np.concatenate([np.array(passenger, dtype=np.float32), self.state(sim)])
+        if pid is not None:
+            origin, destination = sim.origin[pid], sim.destination[pid]
+            x[:3] = (origin - 1) / self.span, (destination - 1) / self.span, 1.0
+            costs, cars = etd_estimates(BuildingView(sim), origin, destination)
+            n = len(costs)
+            x[3 : 3 + n] = [t / (t + ETD_SCALE_S) for t in costs]
+            x[3 + n + np.array(cars)] = 1.0
+        x[self.head :] = self.state(sim)
+        return x
 
 
 OBSERVATIONS = {"paper": PaperObservation, "group": GroupObservation}

@@ -13,10 +13,12 @@ import egcs
 from baselines import make_policy, run_episode
 from egcs.assign import DISPATCHER, etd, etd_cost, nearest
 from egcs.cli import main
+from egcs.config import ConfigError
 from egcs.metrics import json_safe, records
 from egcs.routes import Stop
 from egcs.sim import Action, BuildingView, Direction, Simulator
 from egcs.traffic import Passengers
+from egcs.wrappers import DispatcherOnly
 
 IDLE, OU, OD, U, D = (int(a) for a in Action)
 DCS = {"building.hall_calls": "destination"}
@@ -345,3 +347,49 @@ def test_heuristic_assigners_give_no_car_more_than_a_load_at_one_call():
         sim.assign(car)
         sim.advance(T0)
     assert etd(view, 1, 5) == 0 and nearest(view, 1, 5) == 0  # both full: the plain choice
+
+
+def test_the_dispatcher_alone_steps_from_registration_to_registration():
+    """:class:`DispatcherOnly` with etd's choices lives the ``assigner: etd`` day exactly;
+    every step after the first starts at a registration, and its rewards, seconds and
+    discounted rewards add up to the env's own steps'."""
+    gamma = 0.99
+    env = make("agent", discount_per_s=gamma)
+    alone = DispatcherOnly(env, make_policy("eta", env))
+    assert alone.possible_agents == [DISPATCHER]
+    assert alone.observation_space(DISPATCHER) is env.observation_space(DISPATCHER)
+    reference = make("agent", discount_per_s=gamma)  # every agent stepped by the env
+    policy = make_policy("eta", reference)
+    obs, infos = reference.reset(seed=4)
+    expected_discounted, tau = 0.0, 0.0
+    while reference.agents:
+        obs, _, _, _, infos = reference.step(policy.act(obs, infos))
+        expected_discounted += gamma**tau * infos[DISPATCHER]["discounted_reward"]
+        tau += infos[DISPATCHER]["dt"]
+
+    obs, infos = alone.reset(seed=4)
+    first_decides = infos[DISPATCHER]["deciding"]
+    total = discounted = elapsed = 0.0
+    steps = 0
+    while alone.agents:
+        info = infos[DISPATCHER]
+        assert info["deciding"] or steps == 0
+        car = etd(env.building, *env.building.registering) if info["deciding"] else 0
+        obs, rewards, _, _, infos = alone.step({DISPATCHER: car})
+        assert infos[DISPATCHER]["decision"] == info["deciding"]
+        total += rewards[DISPATCHER]
+        discounted += gamma**elapsed * infos[DISPATCHER]["discounted_reward"]
+        elapsed += infos[DISPATCHER]["dt"]
+        steps += 1
+    assert json_safe(records(env.sim)) == json_safe(records(reference.sim))
+    assert steps == len(env.passengers) + (not first_decides) > 10
+    assert total == pytest.approx(env.episode_return)
+    assert elapsed == pytest.approx(env.sim.time - env.config.traffic.start_s)
+    assert discounted == pytest.approx(expected_discounted) and discounted < 0
+
+
+def test_the_dispatcher_alone_passes_the_pettingzoo_tests_and_refuses_etd():
+    parallel_api_test(DispatcherOnly(env := make("agent"), make_policy("eta", env)), 300)
+    parallel_seed_test(lambda: DispatcherOnly(env := make("agent"), make_policy("eta", env)))
+    with pytest.raises(ConfigError, match=r"^env.assigner: DispatcherOnly needs .* \(got 'etd'\)$"):
+        DispatcherOnly(etd_env := make("etd"), make_policy("eta", etd_env))

@@ -17,9 +17,9 @@ from baselines.dqn.smdp import TransitionBuilder
 from egcs.cli import main
 
 
-def constant_network(values: list[float]) -> QNetwork:
+def constant_network(values: list[float], obs_size: int = 3) -> QNetwork:
     """A linear Q-network that returns ``values`` whatever the observation."""
-    net = QNetwork(np.zeros(3), np.ones(3), 5, hidden=())
+    net = QNetwork(np.zeros(obs_size), np.ones(obs_size), len(values), hidden=())
     with torch.no_grad():
         net.head.weight.zero_()
         net.head.bias.copy_(torch.tensor(values))
@@ -326,3 +326,74 @@ def test_the_trained_policy_decides_from_observations_masks_and_infos_alone(tmp_
     while player.agents:
         obs, _, _, _, infos = player.step(policy.act(obs, infos))
     assert blind.sim is None and player.metrics()["passengers"] > 0
+
+
+DISPATCHING = [*SMALL, "--set", "building.hall_calls=destination", "--set", "env.assigner=agent"]
+
+
+def test_the_dispatcher_learns_alone_beside_heuristic_cars(tmp_path, capsys):
+    """``--hp cars=eta``: one network for the dispatcher (two cars, two actions), kept in a
+    checkpoint that plays beside eta's cars and is refused where it does not fit."""
+    from baselines.dqn.checkpoint import load_model
+
+    out = tmp_path / "dispatcher"
+    args = ["train", *DISPATCHING, *FAST, "--hp", "cars=eta", "--steps", "300"]
+    assert main([*args, "--hp", "eval_every=150", "--out", str(out)]) == 0
+    payload = load_model(out)
+    assert payload["cars"] == "eta" and len(payload["networks"]) == 1
+    assert payload["networks"][0]["head.bias"].shape == (2,)  # dueling: A's head per car
+    capsys.readouterr()
+    evaluate = ["evaluate", *DISPATCHING, "--policies", f"eta,dqn:{out}", "--seeds", "0"]
+    assert main([*evaluate, "--json", "--workers", "1"]) == 0
+    day = json.loads(capsys.readouterr().out)["policies"][f"dqn:{out}"]["per_seed"][0]
+    assert day["delivered"] == day["passengers"] > 0
+    cases = [
+        (["--set", "env.assigner=etd"], "plays the dispatcher agent"),
+        (["--set", "building.cars=3"], "a dispatcher of 2 cars (got 3)"),
+    ]
+    for extra, message in cases:
+        assert main([*evaluate, *extra]) == 2
+        assert message in capsys.readouterr().err
+    bad = [
+        (["--hp", "cars=random"], "--hp cars: must be a heuristic: naive, collective, eta"),
+        (["--set", "building.hall_calls=conventional", "--set", "env.assigner=etd",
+          "--hp", "cars=eta"], "env.assigner: learning the dispatcher (--hp cars) needs"),
+        ([], "env.assigner: egcs train learns the cars only"),
+    ]  # fmt: skip
+    for extra, message in bad:
+        assert main(["train", *DISPATCHING, *extra, "--out", str(tmp_path / "x")]) == 2
+        assert capsys.readouterr().err.startswith(f"error: {message}")
+
+
+def test_the_dispatcher_network_assigns_and_explores_by_etd():
+    """The greedy network's car is every passenger's car; an exploring dispatcher that
+    follows its guide takes etd's car."""
+    import egcs
+    from baselines import make_policy, run_episode
+    from baselines.dqn.policy import DQNPolicy
+    from baselines.dqn.train import DQNConfig, Run
+    from egcs.assign import etd
+
+    cfg = egcs.load_config("up_peak_dcs", {"env.assigner": "agent", "traffic.duration_s": 600.0})
+    env = egcs.parallel_env(cfg)
+    size = env.observation_space("dispatcher")["observation"].shape[0]
+    favour_car_2 = constant_network([0.0, 0.0, 1.0, 0.0], size)
+    policy = DQNPolicy(env, [favour_car_2], None, make_policy("eta", env))
+    metrics = run_episode(env, policy, seed=1)
+    assert metrics["delivered"] == metrics["passengers"] > 50
+    assert set(env.sim.car_of) == {2}
+
+    hp = DQNConfig(cars="eta", num_envs=2, hidden=(8,), buffer_size=100, guide_share=1.0)
+    run = Run(cfg, hp)
+    guided = 0
+    for _ in range(40):
+        expected = {
+            b: etd(env.building, *env.building.registering)
+            for b, env in enumerate(e.unwrapped for e in run.buildings)
+            if env.building.registering is not None
+        }
+        actions = run.act(eps=1.0)
+        assert {b: actions[b] for b in expected} == expected
+        guided += len(expected)
+        run.env_step(actions)
+    assert guided > 40

@@ -1,4 +1,5 @@
-"""A trained DQN as a policy: greedy over each deciding car's allowed actions.
+"""A trained DQN as a policy: greedy over each deciding car's allowed actions (or the
+dispatcher's, beside the heuristic that played the cars in training).
 
 It decides from observations, masks and infos alone (DESIGN.md §5), so it runs behind
 wrappers, vector envs and remote workers. It needs the env configured as it was trained
@@ -17,14 +18,15 @@ from baselines.dqn.checkpoint import load_model
 from baselines.dqn.network import QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
 from baselines.fit import check_fits
+from egcs.assign import DISPATCHER
 from egcs.sim import Action
 
 
-def build_networks(payload: dict[str, Any], space) -> list[QNetwork]:
+def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[QNetwork]:
     hp = payload["hyperparameters"]
     nets = []
     for state in payload["networks"]:
-        net = QNetwork(space.low, space.high, len(Action), tuple(hp["hidden"]), hp["dueling"])
+        net = QNetwork(space.low, space.high, n_actions, tuple(hp["hidden"]), hp["dueling"])
         net.load_state_dict(state)
         net.eval()
         nets.append(net)
@@ -33,12 +35,20 @@ def build_networks(payload: dict[str, Any], space) -> list[QNetwork]:
 
 class DQNPolicy:
     """Acts with one network (shared) or one per car (independent); ``parking`` narrows
-    the env's masks as in training."""
+    the env's masks as in training. With ``cars`` (a policy of ``env``) the network plays
+    the ``dispatcher`` and ``cars`` the cars."""
 
-    def __init__(self, env: Any, networks: list[QNetwork], parking: QuietParking | None) -> None:
-        self.agents = list(env.possible_agents)
+    def __init__(
+        self,
+        env: Any,
+        networks: list[QNetwork],
+        parking: QuietParking | None,
+        cars: Any = None,
+    ) -> None:
+        self.agents = [DISPATCHER] if cars is not None else list(env.possible_agents)
         self.networks = networks
         self.parking = parking
+        self.cars = cars
 
     @classmethod
     def load(cls, path: str | Path, env: Any, name: str | None = None) -> DQNPolicy:
@@ -48,17 +58,28 @@ class DQNPolicy:
         config = env.unwrapped.config
         check_fits(payload, config, name or f"dqn:{path}")
         torch.set_num_threads(1)
-        space = env.observation_space(env.possible_agents[0])["observation"]
+        cars = None
+        if payload.get("cars"):  # a dispatcher learner (older files have no key)
+            from baselines.policy import make_policy  # lazy: it imports this module
+
+            cars = make_policy(payload["cars"], env)
+        agent = DISPATCHER if cars is not None else env.possible_agents[0]
+        space = env.observation_space(agent)["observation"]
+        networks = build_networks(payload, space, env.action_space(agent).n)
         parking = None
-        if payload["hyperparameters"]["idle_only_when_quiet"]:
+        if payload["hyperparameters"]["idle_only_when_quiet"] and cars is None:
             parking = QuietParking(payload["layout"], config.building.floors)
-        return cls(env, build_networks(payload, space), parking)
+        return cls(env, networks, parking, cars)
 
     def reset(self, seed: int | None = None) -> None:
-        pass
+        if self.cars is not None:
+            self.cars.reset(seed)
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
-        actions = dict.fromkeys(self.agents, int(Action.IDLE))
+        if self.cars is None:
+            actions = dict.fromkeys(self.agents, int(Action.IDLE))
+        else:
+            actions = dict(self.cars.act(obs, infos))
         deciding = [i for i, agent in enumerate(self.agents) if infos[agent]["deciding"]]
         if not deciding:
             return actions

@@ -7,6 +7,9 @@ evaluates on held-out days, logs and checkpoints.
 
 ``shared`` (Crites & Barto's RLp): one Q-network for every car, experience pooled.
 ``independent`` (their RLd): one network and one replay buffer per car.
+With ``cars`` set (destination control, ``env.assigner: agent``) the network learns the
+``dispatcher`` alone while that heuristic plays the cars (``egcs.wrappers.DispatcherOnly``):
+each of its steps is one registration.
 """
 
 from __future__ import annotations
@@ -50,8 +53,8 @@ from egcs.config import Config, fail
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS
 from egcs.observations import OBSERVATIONS
-from egcs.sim import Action
 from egcs.traffic import generate
+from egcs.wrappers import DispatcherOnly
 
 #: Drawn beside the learner in ``learning_curve.png``, played on the same held-out days.
 CURVE = "learning_curve.png"
@@ -89,6 +92,10 @@ class DQNConfig:
 
     algo: str = "shared"
     """``shared`` (one network for all cars) or ``independent`` (one per car)."""
+    cars: str = ""
+    """A heuristic (``naive``, ``collective``, ``eta``) that plays the cars while the
+    network learns the ``dispatcher`` alone (destination control with ``env.assigner:
+    agent``); "" learns the cars."""
     steps: int = 400_000
     """Building steps to train for, summed over the vectorised copies."""
     num_envs: int = 8
@@ -131,8 +138,9 @@ class DQNConfig:
     """Split the head into state value and action advantages."""
     guide: str = "eta"
     """Dispatcher that exploration leans on ("" for none): an exploring car takes its
-    action with chance ``guide_share``, else a uniform legal action. The greedy policy
-    that is evaluated never consults it."""
+    action with chance ``guide_share``, else a uniform legal action (an exploring
+    dispatcher takes the guide's ``dispatcher`` choice: ``etd``'s, for every heuristic).
+    The greedy policy that is evaluated never consults it."""
     guide_share: float = 0.8
     """Share of exploring decisions that follow ``guide``."""
     margin: float = 0.1
@@ -149,8 +157,9 @@ class DQNConfig:
     """Train with the env's Crites & Barto mask (``env.action_mask: constrained``, see
     ``egcs.masks``), when acting and in the targets; the trained policy then plays on it."""
     idle_only_when_quiet: bool = True
-    """On top of the env's mask, an empty car at rest parks only while no hall button is
-    lit (``baselines.dqn.parking``; needs the ``group`` observation)."""
+    """On top of the env's mask, a learned empty car at rest parks only while no hall
+    button is lit (``baselines.dqn.parking``; needs the ``group`` observation; with
+    ``cars`` set no car is learned, and it does nothing)."""
     eval_every: int = 25_000
     """Building steps between evaluations and checkpoints."""
     eval_seeds: tuple[int, ...] = HELD_OUT_SEEDS
@@ -178,6 +187,9 @@ class DQNConfig:
             raise fail(
                 "--hp eval_metric", "must be a metric of egcs simulate --json", self.eval_metric
             )
+        if self.cars and self.cars not in REFERENCE_POLICIES:
+            heuristics = ", ".join(REFERENCE_POLICIES)
+            raise fail("--hp cars", f"must be a heuristic: {heuristics}", self.cars)
         if self.idle_only_when_quiet and self.observation != "group":
             raise fail(
                 "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
@@ -246,11 +258,14 @@ def training_config(config: Config, hp: DQNConfig) -> Config:
 
 
 def make_vec_env(config: Config, hp: DQNConfig):
-    """``num_envs`` copies of the building, every car a sub-env (SuperSuit)."""
+    """``num_envs`` copies of the building, every car a sub-env (SuperSuit); with
+    ``hp.cars``, the dispatcher the only sub-env of each."""
     if hp.window_s > 0:
-        env: ElevatorEnv = WindowedEnv(config, hp.window_s, hp.gamma)
+        env: Any = WindowedEnv(config, hp.window_s, hp.gamma)
     else:
         env = ElevatorEnv(config, discount_per_s=hp.gamma)
+    if hp.cars:
+        env = DispatcherOnly(env, make_policy(hp.cars, env, hp.seed))
     vec = ss.pettingzoo_env_to_vec_env_v1(env)
     return ss.concat_vec_envs_v1(vec, hp.num_envs, num_cpus=0, base_class="gymnasium")
 
@@ -271,25 +286,28 @@ class Run:
         torch.manual_seed(hp.seed)
         self.rng = np.random.default_rng(hp.seed)
         self.vec = make_vec_env(config, hp)
-        self.n_cars = config.n_cars
+        self.buildings = [v.par_env for v in self.vec.vec_envs]  # the envs inside SuperSuit
+        self.learned = self.buildings[0].possible_agents  # of each building
+        self.n_learned = len(self.learned)
         self.obs, self.infos = self.vec.reset(seed=TRAIN_SEED_BASE + 1000 * hp.seed)
         space = self.vec.observation_space["observation"]
+        n_actions = self.vec.action_space.n
         self.deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
-        n_nets = 1 if hp.algo == "shared" else self.n_cars
+        n_nets = 1 if hp.algo == "shared" else self.n_learned
         self.q = [
-            QNetwork(space.low, space.high, len(Action), hp.hidden, hp.dueling)
-            for _ in range(n_nets)
+            QNetwork(space.low, space.high, n_actions, hp.hidden, hp.dueling) for _ in range(n_nets)
         ]
-        self.buildings = [v.par_env for v in self.vec.vec_envs]  # the envs inside SuperSuit
-        self.guides = [make_policy(hp.guide, env, hp.seed) for env in self.buildings if hp.guide]
+        self.guides = [
+            make_policy(hp.guide, env.unwrapped, hp.seed) for env in self.buildings if hp.guide
+        ]
         self.parking = None
-        if hp.idle_only_when_quiet:
+        if hp.idle_only_when_quiet and not hp.cars:
             layout = self.buildings[0].observe.layout
             self.parking = QuietParking(layout, config.building.floors)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
         self.q_target = [copy.deepcopy(q) for q in self.q]
         self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
-        self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], len(Action)) for _ in self.q]
+        self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in self.q]
         self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma)
         self.returns = np.zeros(hp.num_envs)  # running team return per building copy
         self.step = 0  # building steps so far
@@ -304,8 +322,8 @@ class Run:
         self.reference: dict[str, float] = {}  # heuristics on the held-out days
 
     def net_of(self, sub_env: int) -> int:
-        """Which network a sub-env (car ``sub_env % n`` of a building copy) uses."""
-        return 0 if len(self.q) == 1 else sub_env % self.n_cars
+        """Which network a sub-env (learned agent ``sub_env % n`` of a building copy) uses."""
+        return 0 if len(self.q) == 1 else sub_env % self.n_learned
 
     # --- acting --------------------------------------------------------------------
 
@@ -316,7 +334,8 @@ class Run:
         return self.parking(obs, env_masks)
 
     def act(self, eps: float) -> np.ndarray:
-        """Masked ε-greedy for the deciding cars, batched per network; IDLE for the busy."""
+        """Masked ε-greedy for the deciding agents, batched per network; action 0 (a car's
+        IDLE) for the rest."""
         x, deciding, masks = self.obs["observation"], self.deciding, self.mask
         actions = np.zeros(len(x), dtype=np.int64)
         guided: dict[int, dict[str, int]] = {}  # building copy -> its guide's actions
@@ -333,10 +352,10 @@ class Run:
                 if not e:
                     actions[j] = g
                 elif self.guides and self.rng.random() < self.hp.guide_share:
-                    b, car = divmod(j, self.n_cars)
+                    b, agent = divmod(j, self.n_learned)
                     if b not in guided:
                         guided[b] = self.guides[b].act({}, {})
-                    actions[j] = guided[b][self.buildings[b].possible_agents[car]]
+                    actions[j] = guided[b][self.learned[agent]]
                     by_guide = bool(masks[j][actions[j]])
                     if not by_guide:  # the guide broke a constraint
                         actions[j] = self.rng.choice(np.flatnonzero(masks[j]))
@@ -370,9 +389,9 @@ class Run:
         )
         for t in closed:
             self.buffers[self.net_of(t.index)].add(t)
-        per_building = rewards.reshape(self.hp.num_envs, self.n_cars)[:, 0]
+        per_building = rewards.reshape(self.hp.num_envs, self.n_learned)[:, 0]
         self.returns += per_building
-        ended = (terms | truncs).reshape(self.hp.num_envs, self.n_cars).all(axis=1)
+        ended = (terms | truncs).reshape(self.hp.num_envs, self.n_learned).all(axis=1)
         for b in np.flatnonzero(ended):
             self.last["return"] = float(self.returns[b])
             self.returns[b] = 0.0
@@ -417,12 +436,17 @@ class Run:
                     lambda env, n=name: make_policy(n, env, seed), self.given_config
                 )
                 self.reference[name] = float(np.mean([m[metric] for m in days]))
-        days = self.held_out(lambda env: DQNPolicy(env, self.q, self.parking), self.config)
+        days = self.held_out(self.greedy_policy, self.config)
         self.last_eval = float(np.mean([m[metric] for m in days]))
         self.last_delivered = float(
             np.mean([m["delivered"] / max(1, m["passengers"]) for m in days])
         )
         return self.last_eval if self.last_delivered == 1.0 else float("inf")
+
+    def greedy_policy(self, env: Any) -> DQNPolicy:
+        """The networks as they are now, greedy, on ``env`` (beside ``hp.cars``'s cars)."""
+        cars = make_policy(self.hp.cars, env, self.hp.seed) if self.hp.cars else None
+        return DQNPolicy(env, self.q, self.parking, cars)
 
     def model_payload(self) -> dict[str, Any]:
         hp = dataclasses.asdict(self.hp)
@@ -431,6 +455,7 @@ class Run:
         return {
             "format": FORMAT,
             "algo": self.hp.algo,
+            "cars": self.hp.cars,
             "config": self.config.to_dict(),
             "hyperparameters": hp,
             "observation": self.hp.observation,
@@ -492,7 +517,11 @@ def train(
 ) -> Run:
     """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``."""
     hp.check()
-    check_car_agents(config, "egcs train")
+    if not hp.cars:
+        check_car_agents(config, "egcs train")
+    elif not config.dispatcher_agent:
+        what = "learning the dispatcher (--hp cars) needs destination control's dispatcher agent"
+        raise fail("env.assigner", what, config.env.assigner)
     try:
         import matplotlib  # noqa: F401 - the learning curve needs it at every checkpoint
     except ModuleNotFoundError:
