@@ -7,7 +7,7 @@ from typing import Any
 
 from egcs.assign import DISPATCHER
 from egcs.config import Config, fail, load_config
-from egcs.observations import OBSERVATIONS
+from egcs.observations import OBSERVATIONS, DispatcherObservation
 
 
 def check_car_agents(config: Config, where: str) -> None:
@@ -24,7 +24,8 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     dispatcher the heuristic ``cars`` it was trained beside) trained
     for another building size, hall calls, hall sensing, action mask or observation
     layout, or a building it cannot play alone (one that waits for a ``dispatcher``
-    agent, unless the policy has a module for it)."""
+    agent, unless the policy has a module for it); a dispatcher, for a building without
+    that agent, or with another number of cars or dispatcher observation."""
     dispatcher_only = bool(payload.get("cars"))  # a DQN dispatcher beside heuristic cars
     if dispatcher_only and not config.dispatcher_agent:
         what = "plays the dispatcher agent: give the building env.assigner agent"
@@ -48,8 +49,14 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
         )
     if payload["algo"] == "independent" and trained.n_cars != config.n_cars:
         raise fail(where, f"one network per car for {trained.n_cars} cars", config.n_cars)
-    if dispatcher_only and trained.n_cars != config.n_cars:
-        raise fail(where, f"a dispatcher of {trained.n_cars} cars", config.n_cars)
+    if dispatcher_only:
+        if trained.n_cars != config.n_cars:
+            raise fail(where, f"a dispatcher of {trained.n_cars} cars", config.n_cars)
+        mine = len(payload["networks"][0]["low"])  # the network's input size
+        theirs = DispatcherObservation(config).space.shape[0]
+        if mine != theirs:
+            what = f"trained on a dispatcher observation of {mine} values"
+            raise fail(where, what, theirs)
     layout = OBSERVATIONS[payload["observation"]](config).layout
     if list(layout) != list(payload["layout"]):
         raise fail(

@@ -4,6 +4,7 @@ and `egcs train` smoke runs (checkpoint, evaluate, resume, refusal of bad checkp
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -335,6 +336,9 @@ def test_the_dispatcher_learns_alone_beside_heuristic_cars(tmp_path, capsys):
     """``--hp cars=eta``: one network for the dispatcher (two cars, two actions), kept in a
     checkpoint that plays beside eta's cars and is refused where it does not fit."""
     from baselines.dqn.checkpoint import load_model
+    from baselines.fit import check_fits
+    from baselines.policy import config_for
+    from egcs.config import ConfigError, load_config, parse_assignment
 
     out = tmp_path / "dispatcher"
     args = ["train", *DISPATCHING, *FAST, "--hp", "cars=eta", "--steps", "300"]
@@ -354,6 +358,12 @@ def test_the_dispatcher_learns_alone_beside_heuristic_cars(tmp_path, capsys):
     for extra, message in cases:
         assert main([*evaluate, *extra]) == 2
         assert message in capsys.readouterr().err
+    overrides = dict(parse_assignment(a) for a in DISPATCHING[3::2])
+    trained = payload["networks"][0]["low"]
+    payload["networks"][0]["low"] = trained[:-1]  # as if trained on another observation
+    size = f"trained on a dispatcher observation of {len(trained) - 1} values (got {len(trained)})"
+    with pytest.raises(ConfigError, match=re.escape(size)):
+        check_fits(payload, config_for(f"dqn:{out}", load_config("paper", overrides)), "dqn:run")
     bad = [
         (["--hp", "cars=random"], "--hp cars: must be a heuristic: naive, collective, eta"),
         (["--set", "building.hall_calls=conventional", "--set", "env.assigner=etd",
