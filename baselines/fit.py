@@ -47,8 +47,6 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
             f"{config.building.floors}",
             config.building.floors,
         )
-    if payload["algo"] == "independent" and trained.n_cars != config.n_cars:
-        raise fail(where, f"one network per car for {trained.n_cars} cars", config.n_cars)
     if dispatcher_only:
         if trained.n_cars != config.n_cars:
             raise fail(where, f"a dispatcher of {trained.n_cars} cars", config.n_cars)
@@ -57,6 +55,8 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
         if mine != theirs:
             what = f"trained on a dispatcher observation of {mine} values"
             raise fail(where, what, theirs)
+    elif payload["algo"] == "independent" and trained.n_cars != config.n_cars:
+        raise fail(where, f"one network per car for {trained.n_cars} cars", config.n_cars)
     layout = OBSERVATIONS[payload["observation"]](config).layout
     if list(layout) != list(payload["layout"]):
         raise fail(

@@ -247,7 +247,7 @@ class ElevatorEnv(ParallelEnv):
         sim = self._require_sim()
         if not self.agents:
             raise ValueError("step: the episode has ended; call reset() first (got a step)")
-        chosen, dispatcher = self._validate(actions)
+        chosen, dispatcher = self.validate(actions)
         decided, illegal = self._act(chosen, self._masks)
         dispatched = self._assign(dispatcher)
         reward, dt, terminated, truncated = self._advance()
@@ -283,7 +283,7 @@ class ElevatorEnv(ParallelEnv):
             deciding = {agents[i]: m for i, m in enumerate(masks) if m is not None}
             if self._registering():
                 deciding[DISPATCHER] = self._assigning_mask.copy()
-            chosen, dispatcher = self._validate(act(deciding))
+            chosen, dispatcher = self.validate(act(deciding))
             self._act(chosen, masks)
             self._assign(dispatcher)
             _, _, terminated, truncated = self._advance()
@@ -333,7 +333,7 @@ class ElevatorEnv(ParallelEnv):
         )
         return reward, dt, terminated, truncated
 
-    def _validate(self, actions: Mapping[str, Any]) -> tuple[list[int], int | None]:
+    def validate(self, actions: Mapping[str, Any]) -> tuple[list[int], int | None]:
         """Each car's action as an int (a car left out idles) and the dispatcher's (None
         if it gave none), before anything is applied. Anything but an integer in the
         agent's space (a Python int, a NumPy integer or a 0-d integer array; not a bool)

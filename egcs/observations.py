@@ -249,9 +249,9 @@ class DispatcherObservation:
     """What the ``dispatcher`` agent sees (destination control, ``assigner: agent``): the
     registering passenger, ``(origin - 1) / (F - 1)``, ``(destination - 1) / (F - 1)`` and
     1 while one registers; then per car the estimate ``etd`` decides on, its
-    :func:`~egcs.assign.etd_cost` ``t`` seconds as ``t / (t + ETD_SCALE_S)``, and 1 if the
-    car may take them (a load waiting at the call does not fill it); all 0 while nobody
-    registers. Then the :class:`GlobalState`."""
+    :func:`~egcs.assign.etd_cost` ``t`` seconds as ``t / (t + ETD_SCALE_S)``, and 1 if
+    ``etd`` would consider the car (its passengers waiting at the call do not fill it, or
+    every car's do); all 0 while nobody registers. Then the :class:`GlobalState`."""
 
     def __init__(self, config: Config) -> None:
         self.state = GlobalState(config)

@@ -29,6 +29,15 @@ from egcs.sim import Simulator
 CostFunction = Callable[[Simulator], float]
 
 
+def fold_discounted(
+    total: float, elapsed_s: float, step_reward: float, dt: float, gamma: float
+) -> tuple[float, float]:
+    """One more step in a discounted return begun ``elapsed_s`` seconds ago: ``total +
+    γ^elapsed_s × step_reward`` (``step_reward`` discounted within its own step, as the
+    env's ``discounted_reward``) and ``elapsed_s + dt``."""
+    return total + gamma**elapsed_s * step_reward, elapsed_s + dt
+
+
 class Cost(NamedTuple):
     """A named reward's running cost, and the same cost discounted since the step began."""
 

@@ -12,11 +12,13 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from egcs.assign import DISPATCHER
 from egcs.config import fail
 from egcs.env import ElevatorEnv
+from egcs.rewards import fold_discounted
 
 #: What the step-only info keys read before any step has been taken.
 STEP_ONLY_INFOS: dict[str, Any] = {"dt": 0.0, "decision": False, "illegal_action": False}
@@ -46,70 +48,111 @@ class FullResetInfos(BaseParallelWrapper):
 
 class DispatcherOnly(BaseParallelWrapper):
     """Destination control with ``env.assigner: agent``, seen by the ``dispatcher`` alone:
-    the car agents are played by ``cars`` (a policy of the wrapped env), and every step
-    runs from one registration to the next (or to the episode's end).
+    the car agents are played by ``car_policy`` (a policy of the wrapped env), and every
+    step runs from one registration to the next (or to the episode's end).
 
-    The dispatcher's spaces are the env's. A step gives the registering passenger the
-    chosen car, then steps the env, the cars acting by ``cars``, until someone registers
-    or the episode ends. Its reward is the sum of those steps' team rewards and its
-    ``dt`` their seconds; with ``discount_per_s`` = γ its ``discounted_reward`` is
-    ``Σ_i γ^{τ_i} r_i`` (``τ_i`` the seconds before step ``i``, ``r_i`` its own
-    discounted reward), so it stays the step's exact discounted return. ``decision`` and
-    ``illegal_action`` are the first of those steps' (the one the dispatcher acted in);
-    the other infos are the last's. At reset the clock has not moved: if nobody registers
-    at the first instant, the first step's action is ignored (send 0).
+    The dispatcher's spaces are the env's. ``reset`` runs the cars to the first
+    registration, so every step is a decision: it gives the registering passenger the
+    chosen car, then steps the env, the cars acting by ``car_policy``, until someone
+    registers or the episode ends. The cost before the first registration is nobody's
+    choice and in no step's reward. A step's reward is the sum of its env steps' team
+    rewards and its ``dt`` their seconds; with ``discount_per_s`` = γ its
+    ``discounted_reward`` is ``Σ_i γ^{τ_i} r_i`` (``τ_i`` the seconds before env step
+    ``i``, ``r_i`` that step's own discounted reward), the step's exact discounted return.
+    ``decision`` and ``illegal_action`` are the first env step's (the one the dispatcher
+    acted in), the other infos the last's. An episode in which nobody registers starts
+    with ``deciding`` False and ends at its first step. ``max_cycles`` of the wrapped env
+    counts env steps. The car policy is reseeded at every reset, from ``seed`` when one
+    is given (a fresh stream per episode otherwise).
     """
 
-    def __init__(self, env: ElevatorEnv, cars: Any) -> None:
-        """``cars``: a policy of ``env`` (``baselines.policy.Policy``: ``reset(seed)`` and
-        ``act(obs, infos)``); its ``dispatcher`` action, if any, is replaced."""
+    def __init__(self, env: ElevatorEnv, car_policy: Any) -> None:
+        """``car_policy``: a policy of ``env`` (``baselines.policy.Policy``: ``reset(seed)``
+        and ``act(obs, infos)``); its ``dispatcher`` action, if any, is replaced."""
         super().__init__(env)
         if not env.unwrapped.has_dispatcher:
             what = "DispatcherOnly needs the dispatcher agent (destination control)"
             raise fail("env.assigner", what, env.unwrapped.config.env.assigner)
-        self.cars = cars
+        self.car_policy = car_policy
         self.possible_agents = [DISPATCHER]
         self.agents: list[str] = []
         self.discount_per_s = env.unwrapped.discount_per_s
+        self._car_seeds = np.random.default_rng()
+        self._ended: tuple[bool, bool] | None = None  # the episode ended before a decision
 
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
-        self.last_obs, self.last_infos = self.env.reset(seed=seed, options=options)
-        self.cars.reset(seed)
+        obs, infos = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            self._car_seeds = np.random.default_rng(seed)
+        self.car_policy.reset(int(self._car_seeds.integers(2**31)))
         self.agents = [DISPATCHER]
-        return {DISPATCHER: self.last_obs[DISPATCHER]}, {DISPATCHER: self.last_infos[DISPATCHER]}
+        self._last = obs, infos
+        self._ended = None
+        if not infos[DISPATCHER]["deciding"]:
+            _, _, _, _, (terminated, truncated) = self._run_cars({})
+            if terminated or truncated:
+                self._ended = terminated, truncated
+        obs, infos = self._last
+        info = {k: infos[DISPATCHER][k] for k in ("time_s", "deciding", "origin", "destination")}
+        return {DISPATCHER: obs[DISPATCHER]}, {DISPATCHER: info}
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
             raise ValueError("step: the episode has ended; call reset() first (got a step)")
-        env, gamma = self.env, self.discount_per_s
-        moves = dict(self.cars.act(self.last_obs, self.last_infos))
-        if self.last_infos[DISPATCHER]["deciding"]:
-            moves[DISPATCHER] = actions[DISPATCHER]
-        else:
-            moves.pop(DISPATCHER, None)
+        unknown = [agent for agent in actions if agent != DISPATCHER]
+        if unknown:
+            raise ValueError(
+                f"actions: unknown agent {unknown[0]!r}, the only agent is {DISPATCHER!r} "
+                f"(got {unknown[0]!r})"
+            )
+        a = DISPATCHER
+        if self._ended is not None:  # nobody registered in the whole episode
+            self.agents = []
+            terminated, truncated = self._ended
+            info = {**self._last[1][a], "dt": 0.0, "decision": False}
+            info["illegal_action"] = actions.get(a, 0) != 0
+            if self.discount_per_s is not None:
+                info["discounted_reward"] = 0.0
+            return {a: self._last[0][a]}, {a: 0.0}, {a: terminated}, {a: truncated}, {a: info}
+        self.env.unwrapped.validate(actions)  # before the car policy is consulted
+        reward, discounted, elapsed, first, (terminated, truncated) = self._run_cars(actions)
+        obs, infos = self._last
+        info = {**infos[a], "dt": elapsed, "decision": first["decision"]}
+        info["illegal_action"] = first["illegal_action"]
+        if self.discount_per_s is not None:
+            info["discounted_reward"] = discounted
+        if terminated or truncated:
+            self.agents = []
+        return {a: obs[a]}, {a: reward}, {a: terminated}, {a: truncated}, {a: info}
+
+    def _run_cars(self, actions: dict[str, Any]):
+        """Step the env from the last observation, the dispatcher's ``actions`` in the first
+        step, until someone registers or the episode ends; return the summed reward, the
+        discounted return, the seconds, the first step's dispatcher infos and (terminated,
+        truncated)."""
+        gamma = self.discount_per_s
         reward = discounted = elapsed = 0.0
         first = None
+        obs, infos = self._last
         while True:
-            obs, rewards, terms, truncs, infos = env.step(moves)
+            moves = dict(self.car_policy.act(obs, infos))
+            moves.pop(DISPATCHER, None)
+            if first is None:
+                moves.update(actions)
+            obs, rewards, terms, truncs, infos = self.env.step(moves)
             info = infos[DISPATCHER]
             if first is None:
                 first = info
             reward += rewards[DISPATCHER]
             if gamma is not None:
-                discounted += gamma**elapsed * info["discounted_reward"]
-            elapsed += info["dt"]
-            ended = terms[DISPATCHER] or truncs[DISPATCHER]
-            if ended or info["deciding"]:
-                break
-            moves = self.cars.act(obs, infos)
-        self.last_obs, self.last_infos = obs, infos
-        info = {**info, "dt": elapsed, "decision": first["decision"]}
-        info["illegal_action"] = first["illegal_action"]
-        if gamma is not None:
-            info["discounted_reward"] = discounted
-        if ended:
-            self.agents = []
-        a = DISPATCHER
-        return {a: obs[a]}, {a: reward}, {a: terms[a]}, {a: truncs[a]}, {a: info}
+                discounted, elapsed = fold_discounted(
+                    discounted, elapsed, info["discounted_reward"], info["dt"], gamma
+                )
+            else:
+                elapsed += info["dt"]
+            ended = terms[DISPATCHER], truncs[DISPATCHER]
+            if any(ended) or info["deciding"]:
+                self._last = obs, infos
+                return reward, discounted, elapsed, first, ended

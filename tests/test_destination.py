@@ -351,8 +351,8 @@ def test_heuristic_assigners_give_no_car_more_than_a_load_at_one_call():
 
 def test_the_dispatcher_alone_steps_from_registration_to_registration():
     """:class:`DispatcherOnly` with etd's choices lives the ``assigner: etd`` day exactly;
-    every step after the first starts at a registration, and its rewards, seconds and
-    discounted rewards add up to the env's own steps'."""
+    every step is a registration, and its rewards, seconds and discounted rewards add up
+    to the env's own steps' from the first registration on."""
     gamma = 0.99
     env = make("agent", discount_per_s=gamma)
     alone = DispatcherOnly(env, make_policy("eta", env))
@@ -361,31 +361,60 @@ def test_the_dispatcher_alone_steps_from_registration_to_registration():
     reference = make("agent", discount_per_s=gamma)  # every agent stepped by the env
     policy = make_policy("eta", reference)
     obs, infos = reference.reset(seed=4)
-    expected_discounted, tau = 0.0, 0.0
+    expected_reward = expected_discounted = tau = 0.0
+    started = None  # the clock at the first registration
     while reference.agents:
-        obs, _, _, _, infos = reference.step(policy.act(obs, infos))
-        expected_discounted += gamma**tau * infos[DISPATCHER]["discounted_reward"]
-        tau += infos[DISPATCHER]["dt"]
+        if started is None and infos[DISPATCHER]["deciding"]:
+            started = reference.sim.time
+        obs, rewards, _, _, infos = reference.step(policy.act(obs, infos))
+        if started is not None:
+            expected_reward += rewards[DISPATCHER]
+            expected_discounted += gamma**tau * infos[DISPATCHER]["discounted_reward"]
+            tau += infos[DISPATCHER]["dt"]
 
     obs, infos = alone.reset(seed=4)
-    first_decides = infos[DISPATCHER]["deciding"]
+    assert set(infos[DISPATCHER]) == {"time_s", "deciding", "origin", "destination"}
+    assert infos[DISPATCHER]["time_s"] == started > env.config.traffic.start_s
     total = discounted = elapsed = 0.0
     steps = 0
     while alone.agents:
-        info = infos[DISPATCHER]
-        assert info["deciding"] or steps == 0
-        car = etd(env.building, *env.building.registering) if info["deciding"] else 0
+        assert infos[DISPATCHER]["deciding"]
+        car = etd(env.building, *env.building.registering)
         obs, rewards, _, _, infos = alone.step({DISPATCHER: car})
-        assert infos[DISPATCHER]["decision"] == info["deciding"]
+        assert infos[DISPATCHER]["decision"] and not infos[DISPATCHER]["illegal_action"]
         total += rewards[DISPATCHER]
         discounted += gamma**elapsed * infos[DISPATCHER]["discounted_reward"]
         elapsed += infos[DISPATCHER]["dt"]
         steps += 1
     assert json_safe(records(env.sim)) == json_safe(records(reference.sim))
-    assert steps == len(env.passengers) + (not first_decides) > 10
-    assert total == pytest.approx(env.episode_return)
-    assert elapsed == pytest.approx(env.sim.time - env.config.traffic.start_s)
+    assert steps == len(env.passengers) > 10
+    assert total == pytest.approx(expected_reward) and total < 0
+    assert elapsed == pytest.approx(env.sim.time - started)
     assert discounted == pytest.approx(expected_discounted) and discounted < 0
+
+
+def test_the_dispatcher_alone_checks_actions_before_anything_moves():
+    env = make("agent")
+    alone = DispatcherOnly(env, make_policy("naive", env))
+    alone.reset(seed=1)
+    before = (env.sim.time, env.sim.registering)
+    cases = [
+        ({}, r"^actions\['dispatcher'\]: passenger \d+ is registering and needs a car"),
+        ({DISPATCHER: 3}, r"^actions\['dispatcher'\]: must be a car index in 0..2 \(got 3\)$"),
+        ({DISPATCHER: 0, "car_0": 1}, r"^actions: unknown agent 'car_0', the only agent is"),
+    ]
+    for actions, message in cases:
+        with pytest.raises(ValueError, match=message):
+            alone.step(actions)
+        assert (env.sim.time, env.sim.registering) == before  # nothing was applied
+    # an episode in which nobody registers: not deciding at reset, over at the first step
+    obs, infos = alone.reset(seed=1, options={"passengers": []})
+    assert not infos[DISPATCHER]["deciding"]
+    _, rewards, terms, truncs, infos = alone.step({DISPATCHER: 1})
+    assert alone.agents == [] and rewards[DISPATCHER] == 0.0
+    assert infos[DISPATCHER]["illegal_action"] and (terms[DISPATCHER] or truncs[DISPATCHER])
+    with pytest.raises(ValueError, match="the episode has ended"):
+        alone.step({DISPATCHER: 0})
 
 
 def test_the_dispatcher_alone_passes_the_pettingzoo_tests_and_refuses_etd():

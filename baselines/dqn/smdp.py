@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from egcs.rewards import fold_discounted
+
 
 @dataclass
 class Transition:
@@ -71,8 +73,9 @@ class TransitionBuilder:
             if pending is None:
                 continue
             begun, reward, elapsed = pending
-            reward += self.gamma**elapsed * float(rewards[i])
-            elapsed += float(dts[i])
+            reward, elapsed = fold_discounted(
+                reward, elapsed, float(rewards[i]), float(dts[i]), self.gamma
+            )
             if terminated[i] or truncated[i] or deciding[i]:
                 self.open[i] = None
                 if terminated[i]:
@@ -80,7 +83,7 @@ class TransitionBuilder:
                 elif truncated[i]:
                     discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
                     if not m2[1:].any():
-                        continue  # busy at the cut: nothing to bootstrap from
+                        continue  # busy (a dispatcher: nobody registering) at the cut
                 else:
                     discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
                 obs, mask, action, guided = begun

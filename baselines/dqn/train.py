@@ -88,7 +88,9 @@ RANGES = {
 
 @dataclass
 class DQNConfig:
-    """Hyperparameters. The defaults are the ones that learned (see README)."""
+    """Hyperparameters. The defaults are the ones that learned (see README). Steps count
+    the learned agents' env steps: building steps, or with ``cars`` dispatcher steps (one
+    per registration)."""
 
     algo: str = "shared"
     """``shared`` (one network for all cars) or ``independent`` (one per car)."""
@@ -190,7 +192,7 @@ class DQNConfig:
         if self.cars and self.cars not in REFERENCE_POLICIES:
             heuristics = ", ".join(REFERENCE_POLICIES)
             raise fail("--hp cars", f"must be a heuristic: {heuristics}", self.cars)
-        if self.idle_only_when_quiet and self.observation != "group":
+        if self.idle_only_when_quiet and self.observation != "group" and not self.cars:
             raise fail(
                 "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
             )
