@@ -27,9 +27,8 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     agent, unless the policy has a module for it); a dispatcher, for a building without
     that agent, or with another number of cars or dispatcher observation."""
     dispatcher_only = bool(payload.get("cars"))  # a DQN dispatcher beside heuristic cars
-    if dispatcher_only and not config.dispatcher_agent:
-        what = "plays the dispatcher agent: give the building env.assigner agent"
-        raise fail(where, what, config.env.assigner)
+    if dispatcher_only:
+        config.require_dispatcher_agent(f"{where}, a learned dispatcher,")
     if not dispatcher_only and DISPATCHER not in payload.get("modules", ()):
         check_car_agents(config, where)
     trained = load_config(payload["config"])

@@ -275,6 +275,12 @@ class Config:
         which validation admits only under destination control)."""
         return self.env.assigner == "agent"
 
+    def require_dispatcher_agent(self, who: str) -> None:
+        """Refuse, in one line naming ``who``, a building without the ``dispatcher`` agent."""
+        if not self.dispatcher_agent:
+            what = f"{who} needs the dispatcher agent (destination control, assigner agent)"
+            raise fail("env.assigner", what, self.env.assigner)
+
     @property
     def observation(self) -> str:
         """The observation encoding: as configured, else ``paper`` for one car, ``group``."""

@@ -16,7 +16,6 @@ import numpy as np
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from egcs.assign import DISPATCHER
-from egcs.config import fail
 from egcs.env import ElevatorEnv
 from egcs.rewards import fold_discounted
 
@@ -70,9 +69,7 @@ class DispatcherOnly(BaseParallelWrapper):
         """``car_policy``: a policy of ``env`` (``baselines.policy.Policy``: ``reset(seed)``
         and ``act(obs, infos)``); its ``dispatcher`` action, if any, is replaced."""
         super().__init__(env)
-        if not env.unwrapped.has_dispatcher:
-            what = "DispatcherOnly needs the dispatcher agent (destination control)"
-            raise fail("env.assigner", what, env.unwrapped.config.env.assigner)
+        env.unwrapped.config.require_dispatcher_agent("DispatcherOnly")
         self.car_policy = car_policy
         self.possible_agents = [DISPATCHER]
         self.agents: list[str] = []

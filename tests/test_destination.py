@@ -420,5 +420,8 @@ def test_the_dispatcher_alone_checks_actions_before_anything_moves():
 def test_the_dispatcher_alone_passes_the_pettingzoo_tests_and_refuses_etd():
     parallel_api_test(DispatcherOnly(env := make("agent"), make_policy("eta", env)), 300)
     parallel_seed_test(lambda: DispatcherOnly(env := make("agent"), make_policy("eta", env)))
-    with pytest.raises(ConfigError, match=r"^env.assigner: DispatcherOnly needs .* \(got 'etd'\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^env.assigner: DispatcherOnly needs the dispatcher agent .* \(got 'etd'\)$",
+    ):
         DispatcherOnly(etd_env := make("etd"), make_policy("eta", etd_env))

@@ -352,7 +352,7 @@ def test_the_dispatcher_learns_alone_beside_heuristic_cars(tmp_path, capsys):
     day = json.loads(capsys.readouterr().out)["policies"][f"dqn:{out}"]["per_seed"][0]
     assert day["delivered"] == day["passengers"] > 0
     cases = [
-        (["--set", "env.assigner=etd"], "plays the dispatcher agent"),
+        (["--set", "env.assigner=etd"], f"env.assigner: dqn:{out}, a learned dispatcher, needs"),
         (["--set", "building.cars=3"], "a dispatcher of 2 cars (got 3)"),
     ]
     for extra, message in cases:
@@ -367,7 +367,7 @@ def test_the_dispatcher_learns_alone_beside_heuristic_cars(tmp_path, capsys):
     bad = [
         (["--hp", "cars=random"], "--hp cars: must be a heuristic: naive, collective, eta"),
         (["--set", "building.hall_calls=conventional", "--set", "env.assigner=etd",
-          "--hp", "cars=eta"], "env.assigner: learning the dispatcher (--hp cars) needs"),
+          "--hp", "cars=eta"], "env.assigner: learning the dispatcher (--hp cars) needs the"),
         ([], "env.assigner: egcs train learns the cars only"),
     ]  # fmt: skip
     for extra, message in bad:

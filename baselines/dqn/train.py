@@ -521,9 +521,8 @@ def train(
     hp.check()
     if not hp.cars:
         check_car_agents(config, "egcs train")
-    elif not config.dispatcher_agent:
-        what = "learning the dispatcher (--hp cars) needs destination control's dispatcher agent"
-        raise fail("env.assigner", what, config.env.assigner)
+    else:
+        config.require_dispatcher_agent("learning the dispatcher (--hp cars)")
     try:
         import matplotlib  # noqa: F401 - the learning curve needs it at every checkpoint
     except ModuleNotFoundError:
