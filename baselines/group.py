@@ -75,7 +75,7 @@ class GroupDispatcher:
         building = self.env.building
         agents = self.env.cars
         if not any(building.deciding(i) for i in range(len(agents))):
-            return assign_registering(building, dict.fromkeys(agents, int(Action.IDLE)))
+            return assign_registering(building, dict.fromkeys(agents, int(Action.IDLE)), obs)
         cars = building.cars()
         if building.destination_control:  # the building assigned every passenger a car
             self.assigned = {}
@@ -92,7 +92,7 @@ class GroupDispatcher:
             else int(Action.IDLE)
             for agent, car in zip(agents, cars, strict=True)
         }
-        return assign_registering(building, actions)
+        return assign_registering(building, actions, obs)
 
     def watch_departures(self, building: BuildingView, cars: list[CarView]) -> None:
         """Under ``buttons``: note the calls a car has just left with people waiting (its

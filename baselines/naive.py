@@ -45,7 +45,7 @@ class NaivePolicy:
         for i in building.deciding_cars():
             action = self.decide(building, building.car(i))
             actions[agents[i]] = obey(action, obs.get(agents[i], {}).get("action_mask"))
-        return assign_registering(building, actions)
+        return assign_registering(building, actions, obs)
 
     def decide(self, building: BuildingView, car: CarView) -> Action:
         if car.persons == 0:

@@ -68,15 +68,34 @@ def _eta(env: Any, seed: int | None) -> Policy:
     return EtaPolicy(env, seed)
 
 
-def assign_registering(building: Any, actions: dict[str, int]) -> dict[str, int]:
-    """``actions`` and, while a passenger registers under ``assigner: agent``, the
-    ``dispatcher`` agent's car chosen by :func:`egcs.assign.etd`: how a heuristic car
+def assign_registering(building: Any, actions: dict[str, int], obs: Observations) -> dict[str, int]:
+    """``actions`` and, while a passenger registers under ``assigner: agent`` and the
+    ``dispatcher`` is among the agents in ``obs`` (a policy acts for the agents it is
+    shown), that agent's car chosen by :func:`egcs.assign.etd`: how a heuristic car
     dispatcher plays that agent too (the same days as ``assigner: etd``)."""
-    if building.registering is None:
-        return actions
     from egcs.assign import DISPATCHER, etd
 
+    if building.registering is None or DISPATCHER not in obs:
+        return actions
     return {**actions, DISPATCHER: etd(building, *building.registering)}
+
+
+class EtdDispatcher:
+    """The ``dispatcher`` agent alone, by :func:`egcs.assign.etd` (the exploration guide of
+    a learned dispatcher)."""
+
+    needs_observations = False
+
+    def __init__(self, env: Any, seed: int | None = 0) -> None:
+        self.env = env.unwrapped
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
+        from egcs.assign import DISPATCHER
+
+        return assign_registering(self.env.building, {}, {DISPATCHER: {}})
 
 
 #: Policy names and how to build each (imports stay lazy).

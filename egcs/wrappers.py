@@ -134,8 +134,8 @@ class DispatcherOnly(BaseParallelWrapper):
         first = None
         obs, infos = self._last
         while True:
-            moves = dict(self.car_policy.act(obs, infos))
-            moves.pop(DISPATCHER, None)
+            cars = {agent: o for agent, o in obs.items() if agent != DISPATCHER}
+            moves = dict(self.car_policy.act(cars, infos))  # the cars alone
             if first is None:
                 moves.update(actions)
             obs, rewards, terms, truncs, infos = self.env.step(moves)

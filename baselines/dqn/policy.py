@@ -79,7 +79,8 @@ class DQNPolicy:
         if self.cars is None:
             actions = dict.fromkeys(self.agents, int(Action.IDLE))
         else:
-            actions = dict(self.cars.act(obs, infos))
+            cars = {agent: o for agent, o in obs.items() if agent != DISPATCHER}
+            actions = dict(self.cars.act(cars, infos))  # the cars alone
         deciding = [i for i, agent in enumerate(self.agents) if infos[agent]["deciding"]]
         if not deciding:
             return actions

@@ -46,6 +46,7 @@ from baselines.policy import (
     HELD_OUT_SEEDS,
     REFERENCE_POLICIES,
     TRAIN_SEED_BASE,
+    EtdDispatcher,
     make_policy,
     play_days,
 )
@@ -141,7 +142,7 @@ class DQNConfig:
     guide: str = "eta"
     """Dispatcher that exploration leans on ("" for none): an exploring car takes its
     action with chance ``guide_share``, else a uniform legal action (an exploring
-    dispatcher takes the guide's ``dispatcher`` choice: ``etd``'s, for every heuristic).
+    dispatcher follows ``etd``, whichever guide is named).
     The greedy policy that is evaluated never consults it."""
     guide_share: float = 0.8
     """Share of exploring decisions that follow ``guide``."""
@@ -299,9 +300,8 @@ class Run:
         self.q = [
             QNetwork(space.low, space.high, n_actions, hp.hidden, hp.dueling) for _ in range(n_nets)
         ]
-        self.guides = [
-            make_policy(hp.guide, env.unwrapped, hp.seed) for env in self.buildings if hp.guide
-        ]
+        guide = EtdDispatcher if hp.cars else lambda env: make_policy(hp.guide, env, hp.seed)
+        self.guides = [guide(env.unwrapped) for env in self.buildings if hp.guide]
         self.parking = None
         if hp.idle_only_when_quiet and not hp.cars:
             layout = self.buildings[0].observe.layout
