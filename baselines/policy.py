@@ -8,6 +8,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from egcs.assign import DISPATCHER, etd
 from egcs.config import Config, ConfigError
 from egcs.env import ElevatorEnv
 
@@ -73,8 +74,6 @@ def assign_registering(building: Any, actions: dict[str, int], obs: Observations
     ``dispatcher`` is among the agents in ``obs`` (a policy acts for the agents it is
     shown), that agent's car chosen by :func:`egcs.assign.etd`: how a heuristic car
     dispatcher plays that agent too (the same days as ``assigner: etd``)."""
-    from egcs.assign import DISPATCHER, etd
-
     if building.registering is None or DISPATCHER not in obs:
         return actions
     return {**actions, DISPATCHER: etd(building, *building.registering)}
@@ -93,8 +92,6 @@ class EtdDispatcher:
         pass
 
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
-        from egcs.assign import DISPATCHER
-
         return assign_registering(self.env.building, {}, {DISPATCHER: {}})
 
 
