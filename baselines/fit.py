@@ -29,7 +29,7 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     dispatcher_only = bool(payload.get("cars"))  # a DQN dispatcher beside heuristic cars
     if dispatcher_only:
         config.require_dispatcher_agent(f"{where}, a learned dispatcher,")
-    if not dispatcher_only and DISPATCHER not in payload.get("modules", ()):
+    elif DISPATCHER not in payload.get("modules", ()):
         check_car_agents(config, where)
     trained = load_config(payload["config"])
     if trained.building.hall_calls != config.building.hall_calls:

@@ -74,9 +74,14 @@ def assign_registering(building: Any, actions: dict[str, int], obs: Observations
     ``dispatcher`` is among the agents in ``obs`` (a policy acts for the agents it is
     shown), that agent's car chosen by :func:`egcs.assign.etd`: how a heuristic car
     dispatcher plays that agent too (the same days as ``assigner: etd``)."""
-    if building.registering is None or DISPATCHER not in obs:
-        return actions
-    return {**actions, DISPATCHER: etd(building, *building.registering)}
+    return {**actions, **etd_choice(building)} if DISPATCHER in obs else actions
+
+
+def etd_choice(building: Any) -> dict[str, int]:
+    """The ``dispatcher``'s car by :func:`egcs.assign.etd` while someone registers (else
+    no action)."""
+    registering = building.registering
+    return {} if registering is None else {DISPATCHER: etd(building, *registering)}
 
 
 class EtdDispatcher:
@@ -92,7 +97,7 @@ class EtdDispatcher:
         pass
 
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
-        return assign_registering(self.env.building, {}, {DISPATCHER: {}})
+        return etd_choice(self.env.building)
 
 
 #: Policy names and how to build each (imports stay lazy).

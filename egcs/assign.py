@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable
+from typing import Any
 
 from egcs.routes import MOVERS_PER_STOP, Stop, committed, floors_along, timeline
 from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, CarView, Direction, heading_to
@@ -26,6 +27,12 @@ from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, CarView, Direction, hea
 Assigner = Callable[[BuildingView, int, int], int]
 #: The agent that assigns passengers under ``env.assigner: agent`` (DESIGN.md §9).
 DISPATCHER = "dispatcher"
+
+
+def car_agents(by_agent: dict[str, Any]) -> dict[str, Any]:
+    """``by_agent`` (observations, masks) without the ``dispatcher``'s entry: what a
+    policy that plays only the cars is shown."""
+    return {agent: value for agent, value in by_agent.items() if agent != DISPATCHER}
 
 
 def _call(origin: int, destination: int) -> tuple[Stop, Stop]:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from egcs.assign import DISPATCHER
+from egcs.assign import DISPATCHER, car_agents
 from egcs.env import ElevatorEnv
 from egcs.rewards import fold_discounted
 
@@ -81,6 +81,7 @@ class DispatcherOnly(BaseParallelWrapper):
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
         obs, infos = self.env.reset(seed=seed, options=options)
+        state_keys = infos[DISPATCHER].keys()  # the env's reset infos (DESIGN.md §4)
         if seed is not None:
             self._car_seeds = np.random.default_rng(seed)
         self.car_policy.reset(int(self._car_seeds.integers(2**31)))
@@ -92,7 +93,7 @@ class DispatcherOnly(BaseParallelWrapper):
             if terminated or truncated:
                 self._ended = terminated, truncated
         obs, infos = self._last
-        info = {k: infos[DISPATCHER][k] for k in ("time_s", "deciding", "origin", "destination")}
+        info = {k: infos[DISPATCHER][k] for k in state_keys}
         return {DISPATCHER: obs[DISPATCHER]}, {DISPATCHER: info}
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -105,16 +106,12 @@ class DispatcherOnly(BaseParallelWrapper):
                 f"(got {unknown[0]!r})"
             )
         a = DISPATCHER
-        if self._ended is not None:  # nobody registered in the whole episode
-            self.agents = []
-            terminated, truncated = self._ended
-            info = {**self._last[1][a], "dt": 0.0, "decision": False}
-            info["illegal_action"] = actions.get(a, 0) != 0
-            if self.discount_per_s is not None:
-                info["discounted_reward"] = 0.0
-            return {a: self._last[0][a]}, {a: 0.0}, {a: terminated}, {a: truncated}, {a: info}
         self.env.unwrapped.validate(actions)  # before the car policy is consulted
-        reward, discounted, elapsed, first, (terminated, truncated) = self._run_cars(actions)
+        if self._ended is None:
+            reward, discounted, elapsed, first, (terminated, truncated) = self._run_cars(actions)
+        else:  # nobody registered in the whole episode: a step of no time ends it
+            first = {"decision": False, "illegal_action": actions.get(a, 0) != 0}
+            reward, discounted, elapsed, (terminated, truncated) = 0.0, 0.0, 0.0, self._ended
         obs, infos = self._last
         info = {**infos[a], "dt": elapsed, "decision": first["decision"]}
         info["illegal_action"] = first["illegal_action"]
@@ -134,8 +131,7 @@ class DispatcherOnly(BaseParallelWrapper):
         first = None
         obs, infos = self._last
         while True:
-            cars = {agent: o for agent, o in obs.items() if agent != DISPATCHER}
-            moves = dict(self.car_policy.act(cars, infos))  # the cars alone
+            moves = dict(self.car_policy.act(car_agents(obs), infos))
             if first is None:
                 moves.update(actions)
             obs, rewards, terms, truncs, infos = self.env.step(moves)

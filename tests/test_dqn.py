@@ -395,7 +395,7 @@ def test_the_dispatcher_network_assigns_and_explores_by_etd():
 
     hp = DQNConfig(cars="eta", num_envs=2, hidden=(8,), buffer_size=100, guide_share=1.0)
     run = Run(cfg, hp)
-    guided = 0
+    guided, chosen = 0, []
     for _ in range(40):
         expected = {
             b: etd(env.building, *env.building.registering)
@@ -405,5 +405,6 @@ def test_the_dispatcher_network_assigns_and_explores_by_etd():
         actions = run.act(eps=1.0)
         assert {b: actions[b] for b in expected} == expected
         guided += len(expected)
+        chosen += expected.values()
         run.env_step(actions)
-    assert guided > 40
+    assert guided > 40 and len(set(chosen)) > 1  # etd spreads them over the cars

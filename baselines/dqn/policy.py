@@ -18,7 +18,7 @@ from baselines.dqn.checkpoint import load_model
 from baselines.dqn.network import QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
 from baselines.fit import check_fits
-from egcs.assign import DISPATCHER
+from egcs.assign import DISPATCHER, car_agents
 from egcs.sim import Action
 
 
@@ -79,8 +79,7 @@ class DQNPolicy:
         if self.cars is None:
             actions = dict.fromkeys(self.agents, int(Action.IDLE))
         else:
-            cars = {agent: o for agent, o in obs.items() if agent != DISPATCHER}
-            actions = dict(self.cars.act(cars, infos))  # the cars alone
+            actions = dict(self.cars.act(car_agents(obs), infos))
         deciding = [i for i, agent in enumerate(self.agents) if infos[agent]["deciding"]]
         if not deciding:
             return actions
