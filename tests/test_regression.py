@@ -13,18 +13,30 @@ from baselines import make_policy, run_episode
 from egcs.metrics import records
 
 #: sha256 of the records (every field's repr, in passenger order), first 16 hex digits,
-#: seed 0, computed on main at 8bf0cc1.
+#: seed 0, keyed by (config, policy, override or ""): naive and eta computed on main at
+#: 8bf0cc1, the rest (collective, ``buttons`` and destination control) at a6048ba.
 DIGESTS = {
-    ("paper", "naive"): "ff18de57c247b691",
-    ("paper", "eta"): "4e02044254e55216",
-    ("office_4car", "naive"): "ce2264cabc8754fb",
-    ("office_4car", "eta"): "1350eb03bd597920",
-    ("crites_barto", "naive"): "f799dca2580930a6",
-    ("crites_barto", "eta"): "d868b61cece80c2e",
-    ("heavy_day", "naive"): "19cc7e4b13364f57",
-    ("heavy_day", "eta"): "92d38dccdcea5e15",
-    ("up_peak", "naive"): "28e2c795bed67489",
-    ("up_peak", "eta"): "96c1af017d27158b",
+    ("paper", "naive", ""): "ff18de57c247b691",
+    ("paper", "eta", ""): "4e02044254e55216",
+    ("office_4car", "naive", ""): "ce2264cabc8754fb",
+    ("office_4car", "eta", ""): "1350eb03bd597920",
+    ("crites_barto", "naive", ""): "f799dca2580930a6",
+    ("crites_barto", "eta", ""): "d868b61cece80c2e",
+    ("heavy_day", "naive", ""): "19cc7e4b13364f57",
+    ("heavy_day", "eta", ""): "92d38dccdcea5e15",
+    ("up_peak", "naive", ""): "28e2c795bed67489",
+    ("up_peak", "eta", ""): "96c1af017d27158b",
+    ("paper", "collective", ""): "4e02044254e55216",
+    ("office_4car", "collective", ""): "6e4a923e88ec4392",
+    ("crites_barto", "collective", ""): "48a454f8e9fe924d",
+    ("heavy_day", "collective", ""): "4420d16db14664f0",
+    ("up_peak", "collective", ""): "fb070c12a0429cd0",
+    ("office_4car", "eta", "env.hall_sensing=buttons"): "df1ad661174ad34c",
+    ("office_4car", "collective", "env.hall_sensing=buttons"): "537ae814fd125a56",
+    ("crites_barto", "eta", "env.hall_sensing=buttons"): "6f16c02b639018c0",
+    ("crites_barto", "collective", "env.hall_sensing=buttons"): "8394de3456859895",
+    ("up_peak_dcs", "eta", ""): "32b7f86748ff0b0b",
+    ("up_peak_dcs", "eta", "env.assigner=nearest"): "7c10ca1f105f7a0e",
 }
 
 
@@ -48,11 +60,12 @@ def digest(sim) -> str:
 
 
 @pytest.mark.parametrize("path", ["step", "dispatch"])
-@pytest.mark.parametrize("config, policy", sorted(DIGESTS))
-def test_records_are_unchanged(config, policy, path):
-    env = egcs.parallel_env(config)
+@pytest.mark.parametrize("config, policy, setting", sorted(DIGESTS))
+def test_records_are_unchanged(config, policy, setting, path):
+    overrides = dict([setting.split("=")]) if setting else None
+    env = egcs.parallel_env(config, overrides=overrides)
     play(env, make_policy(policy, env, seed=0), 0, path)
-    assert digest(env.sim) == DIGESTS[config, policy]
+    assert digest(env.sim) == DIGESTS[config, policy, setting]
 
 
 @pytest.mark.parametrize("mask", ["legal", "constrained"])
