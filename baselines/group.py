@@ -31,7 +31,7 @@ from typing import Any
 
 from baselines.policy import assign_registering
 from egcs.masks import obey
-from egcs.routes import OPPOSITE, Stop, committed, floors_along, timeline
+from egcs.routes import OPPOSITE, CarRoute, Stop, committed
 from egcs.sim import (
     MOVE,
     NOMINAL_PASSENGER_KG,
@@ -58,6 +58,9 @@ class GroupDispatcher:
 
     #: Whether a car also stops for hall calls assigned to other cars on its way.
     serves_any_call_ahead = False
+    #: Whether a car's cost counts the calls given it before in the same round (its
+    #: route grows with each), or only its riders' stops.
+    plans_calls = False
 
     def __init__(self, env: Any = None, seed: int | None = 0) -> None:
         self.env = env.unwrapped if env is not None else None
@@ -122,24 +125,23 @@ class GroupDispatcher:
             (Stop(*c) for c in building.hall_calls()),
             key=lambda s: -building.call_age_s(s.floor, s.direction),
         )
-        plans: list[set[Stop]] = [set() for _ in cars]
+        routes = [CarRoute(building, car, committed(car, ())) for car in cars]
         out: dict[Stop, set[int]] = {}
         for call in calls:
-            ranked = sorted(
-                range(len(cars)), key=lambda i: (self.cost(building, cars[i], plans[i], call), i)
-            )
+            ranked = sorted(range(len(cars)), key=lambda i: (self.cost(routes[i], call), i))
             demand = self.demand(building, call)
             chosen = out[call] = set()
             for i in ranked:
                 chosen.add(i)
-                plans[i].add(call)
+                if self.plans_calls:
+                    routes[i].add(call)
                 demand -= room(building, cars[i])
                 if demand <= 0:
                     break
         return out
 
-    def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
-        """How expensive it is for ``car``, already given ``plan``, to serve ``call``."""
+    def cost(self, route: CarRoute, call: Stop) -> float:
+        """How expensive it is for the car on ``route`` to serve ``call``."""
         raise NotImplementedError
 
     def own_calls(self, index: int) -> set[Stop]:
@@ -206,19 +208,17 @@ class CollectivePolicy(GroupDispatcher):
 
     serves_any_call_ahead = True
 
-    def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
-        """Floors ``car`` travels before serving ``call`` along its collective route."""
-        return floors_along(car, committed(car, {call}), call)
+    def cost(self, route: CarRoute, call: Stop) -> float:
+        """Floors the car travels before serving ``call`` along its collective route."""
+        return route.floors_to(call)
 
 
 class EtaPolicy(GroupDispatcher):
     """Estimated-time-of-arrival group control (assignments revisited at every decision)."""
 
-    def cost(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
-        return self.arrival_s(building, car, plan, call)
+    plans_calls = True
 
-    def arrival_s(self, building: BuildingView, car: CarView, plan: set[Stop], call: Stop) -> float:
-        """Seconds until ``car`` could open for ``call``, stopping first at every committed
-        stop on its route (rest-to-rest runs plus a dwell per stop)."""
-        stops = committed(car, plan | {call})
-        return next(t for stop, t in timeline(building, car, stops) if stop == call)
+    def cost(self, route: CarRoute, call: Stop) -> float:
+        """Seconds until the car could open for ``call``, stopping first at every stop on
+        its route (its riders' and the calls already given it)."""
+        return route.arrival_s(call)

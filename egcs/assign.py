@@ -21,7 +21,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from egcs.routes import MOVERS_PER_STOP, Stop, committed, floors_along, timeline
+from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed
 from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, CarView, Direction, heading_to
 
 Assigner = Callable[[BuildingView, int, int], int]
@@ -65,8 +65,9 @@ def nearest(building: BuildingView, origin: int, destination: int) -> int:
     pickup, _ = _call(origin, destination)
 
     def floors(car: CarView) -> int:
-        stops = committed(car, _pickups(building, car.index) | {pickup})
-        return floors_along(car, stops, pickup)
+        return CarRoute(building, car, committed(car, _pickups(building, car.index))).floors_to(
+            pickup
+        )
 
     assigned = [building.assigned(i) for i in range(building.n_cars)]
     return min(_open_cars(building, pickup, assigned), key=lambda i: (floors(building.car(i)), i))
@@ -88,8 +89,8 @@ def etd_cost(
         stops.add(their_pickup)
         bound[their_drop] += 1
     stops |= {s for s in bound if s.direction != Direction.NONE}
-    before = dict(timeline(building, car, committed(car, stops)))
-    after = list(timeline(building, car, committed(car, stops | {pickup, drop})))
+    before = dict(CarRoute(building, car, committed(car, stops)).times())
+    after = CarRoute(building, car, committed(car, stops | {pickup, drop})).times()
     at = dict(after)
     order = [stop for stop, _ in after]
     if order.index(drop) > order.index(pickup):

@@ -8,14 +8,13 @@ stop floor (with :data:`MOVERS_PER_STOP` transfers); the simulator itself is exa
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
-from operator import itemgetter
+from bisect import bisect_left
+from collections.abc import Iterable
 from typing import NamedTuple
 
 from egcs.sim import BuildingView, CarView, Direction, Phase
 
 OPPOSITE = {Direction.UP: Direction.DOWN, Direction.DOWN: Direction.UP}
-_FLOOR = itemgetter(0)  # a Stop's floor
 #: Passengers assumed to board or alight at each planned stop, for dwell estimates.
 MOVERS_PER_STOP = 1.0
 
@@ -27,25 +26,35 @@ class Stop(NamedTuple):
     direction: Direction
 
 
-def route(floor: int, heading: Direction, stops: list[Stop]) -> list[Stop]:
-    """The order in which a car at ``floor`` heading ``heading`` visits ``stops``: first
-    everything ahead it can serve on the way, then the opposite sweep, then the rest."""
-    if heading == Direction.NONE:
-        heading = Direction.UP if any(s.floor > floor for s in stops) else Direction.DOWN
+def _sweep_key(floor: int, heading: Direction):
+    """The sort key that puts stops in :func:`route` order for a car at ``floor`` heading
+    ``heading`` (UP or DOWN): (sweep, floor signed so that the sweep's order ascends)."""
     up = heading == Direction.UP
     back = OPPOSITE[heading]
-    first, second, third = [], [], []  # stops are distinct: each lands in one list
-    for s in stops:
+    sign = 1 if up else -1
+
+    def key(s: Stop) -> tuple[int, int]:
         if (s.floor >= floor if up else s.floor <= floor) and s.direction != back:
-            first.append(s)
-        elif s.direction != heading:
-            second.append(s)
-        else:
-            third.append(s)
-    first.sort(key=_FLOOR, reverse=not up)  # stable: ties keep their order in ``stops``
-    second.sort(key=_FLOOR, reverse=up)
-    third.sort(key=_FLOOR, reverse=not up)
-    return first + second + third
+            return 0, sign * s.floor  # ahead, served on the way
+        if s.direction != heading:
+            return 1, -sign * s.floor  # the opposite sweep
+        return 2, sign * s.floor  # behind, going this way: the sweep after
+
+    return key
+
+
+def _sense(floor: int, heading: Direction, stops: Iterable[Stop]) -> Direction:
+    """``heading``, or for a car with none the way to its first stop: up if any is above."""
+    if heading != Direction.NONE:
+        return heading
+    return Direction.UP if any(s.floor > floor for s in stops) else Direction.DOWN
+
+
+def route(floor: int, heading: Direction, stops: list[Stop]) -> list[Stop]:
+    """The order in which a car at ``floor`` heading ``heading`` visits ``stops``: first
+    everything ahead it can serve on the way, then the opposite sweep, then the rest
+    (stops on one floor of one sweep keep their order in ``stops``)."""
+    return sorted(stops, key=_sweep_key(floor, _sense(floor, heading, stops)))
 
 
 def origin(car: CarView) -> int:
@@ -66,32 +75,89 @@ def committed(car: CarView, extra: Iterable[Stop]) -> list[Stop]:
     return [Stop(f, Direction.NONE) for f in car.calls] + sorted(extra)
 
 
-def floors_along(car: CarView, stops: list[Stop], target: Stop) -> int:
-    """Floors ``car`` travels along its collective route through ``stops`` (which hold
-    ``target``) before it serves ``target``."""
-    at = origin(car)
-    travelled = 0
-    for stop in route(at, heading(car), stops):
-        travelled += abs(stop.floor - at)
-        at = stop.floor
-        if stop == target:
-            break
-    return travelled
+class CarRoute:
+    """A car's collective route (:func:`route`) through a set of stops that can grow, with
+    the estimates along it: rest-to-rest runs between stop floors plus a dwell per stop
+    floor (door time and :data:`MOVERS_PER_STOP` transfers); a stop on the floor of the
+    one before shares its door cycle.
 
+    For any stop, on the route or not, :meth:`arrival_s` and :meth:`floors_to` tell what
+    the car would take to serve it were it added, without rebuilding the route: the
+    figures are those of the route with it added, bit for bit (the same sums, in the same
+    order), at a binary search each.
+    """
 
-def timeline(
-    building: BuildingView, car: CarView, stops: list[Stop]
-) -> Iterator[tuple[Stop, float]]:
-    """Each of ``stops`` in route order with the seconds from now until ``car`` could open
-    there, stopping first at every stop before it (rest-to-rest runs plus a dwell per stop
-    floor; a stop on the floor of the one before shares its door cycle)."""
-    cfg = building.config.car
-    dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
-    t = max(0.0, car.busy_until_s - building.time) if car.phase != Phase.MOVING else 0.0
-    at, dwell = origin(car), 0.0
-    for stop in route(at, heading(car), stops):
-        if stop.floor != at:
-            t += dwell + building.kinematics.stop_time(abs(stop.floor - at))
-            at, dwell = stop.floor, 0.0
-        yield stop, t
-        dwell = dwell_s
+    def __init__(self, building: BuildingView, car: CarView, stops: Iterable[Stop] = ()) -> None:
+        cfg = building.config.car
+        self._dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
+        self._stop_time = building.kinematics.stop_time
+        moving = car.phase == Phase.MOVING
+        self._start_s = 0.0 if moving else max(0.0, car.busy_until_s - building.time)
+        self._origin, self._heading = origin(car), heading(car)
+        self._stops = list(stops)
+        self._above = any(s.floor > self._origin for s in self._stops)
+        #: by the sense of the sweep: the stops in route order, their sort keys, and at
+        #: each the estimated seconds from now and floors travelled (built when asked)
+        self._built: dict[Direction, tuple[list[Stop], list[tuple], list[float], list[int]]] = {}
+
+    def add(self, stop: Stop) -> None:
+        """Commit the car to ``stop`` too."""
+        self._stops.append(stop)
+        self._above = self._above or stop.floor > self._origin
+        self._built.clear()
+
+    def times(self) -> list[tuple[Stop, float]]:
+        """Every stop in route order with the seconds from now until the car could open
+        there, stopping first at every stop before it."""
+        ordered, _, seconds, _ = self._along(self._sense(None))
+        return list(zip(ordered, seconds, strict=True))
+
+    def arrival_s(self, stop: Stop) -> float:
+        """Seconds until the car could open for ``stop``, were it on the route."""
+        t, at, dwell = self._before(stop)
+        return t if stop.floor == at else t + (dwell + self._stop_time(abs(stop.floor - at)))
+
+    def floors_to(self, stop: Stop) -> int:
+        """Floors the car travels along the route before it serves ``stop``, were it on
+        the route."""
+        sense = self._sense(stop)
+        ordered, keys, _, travelled = self._along(sense)
+        p = bisect_left(keys, _sweep_key(self._origin, sense)(stop))
+        if p == 0:
+            return abs(stop.floor - self._origin)
+        return travelled[p - 1] + abs(stop.floor - ordered[p - 1].floor)
+
+    def _sense(self, stop: Stop | None) -> Direction:
+        """The sweep's sense with ``stop`` added (None: as the route stands)."""
+        if self._heading != Direction.NONE:
+            return self._heading
+        above = self._above or (stop is not None and stop.floor > self._origin)
+        return Direction.UP if above else Direction.DOWN
+
+    def _before(self, stop: Stop) -> tuple[float, int, float]:
+        """Where the car would be just before serving ``stop`` on the route: the seconds
+        from now, the floor, and the dwell still to come there (none at the origin)."""
+        sense = self._sense(stop)
+        ordered, keys, seconds, _ = self._along(sense)
+        p = bisect_left(keys, _sweep_key(self._origin, sense)(stop))
+        if p == 0:
+            return self._start_s, self._origin, 0.0
+        return seconds[p - 1], ordered[p - 1].floor, self._dwell_s
+
+    def _along(self, sense: Direction) -> tuple[list[Stop], list[tuple], list[float], list[int]]:
+        built = self._built.get(sense)
+        if built is None:
+            key = _sweep_key(self._origin, sense)
+            ordered = sorted(self._stops, key=key)
+            seconds, travelled = [], []
+            t, at, dwell, floors = self._start_s, self._origin, 0.0, 0
+            for stop in ordered:
+                if stop.floor != at:
+                    t += dwell + self._stop_time(abs(stop.floor - at))
+                    floors += abs(stop.floor - at)
+                    at, dwell = stop.floor, 0.0
+                seconds.append(t)
+                travelled.append(floors)
+                dwell = self._dwell_s
+            built = self._built[sense] = (ordered, [key(s) for s in ordered], seconds, travelled)
+        return built

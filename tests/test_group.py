@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import pytest
 from conftest import recount
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import egcs
 from baselines import make_policy, run_episode
-from egcs.routes import Stop, route
-from egcs.sim import Action, Direction
+from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed, heading, origin, route
+from egcs.sim import Action, CarView, Direction, Phase
 
 UP, DOWN, NONE = Direction.UP, Direction.DOWN, Direction.NONE
 
@@ -17,6 +19,105 @@ def test_route_serves_ahead_then_sweeps_back():
     stops = [Stop(7, NONE), Stop(3, UP), Stop(9, DOWN), Stop(2, DOWN), Stop(6, UP)]
     assert [s.floor for s in route(5, UP, stops)] == [6, 7, 9, 2, 3]
     assert [s.floor for s in route(5, DOWN, stops)] == [2, 3, 6, 7, 9]
+
+
+def reference_times(building, car: CarView, stops: list[Stop]) -> list[tuple[Stop, float, int]]:
+    """The route and its estimates as first written (three sweeps, sorted one by one; a
+    dwell per stop floor): the specification :class:`CarRoute` must meet bit for bit.
+    Each stop comes with its seconds and the floors travelled to it."""
+    at, sense = origin(car), heading(car)
+    if sense == NONE:
+        sense = UP if any(s.floor > at for s in stops) else DOWN
+    up, back = sense == UP, (DOWN if sense == UP else UP)
+    first, second, third = [], [], []
+    for s in stops:
+        if (s.floor >= at if up else s.floor <= at) and s.direction != back:
+            first.append(s)
+        elif s.direction != sense:
+            second.append(s)
+        else:
+            third.append(s)
+    first.sort(key=lambda s: s.floor, reverse=not up)
+    second.sort(key=lambda s: s.floor, reverse=up)
+    third.sort(key=lambda s: s.floor, reverse=not up)
+    cfg = building.config.car
+    dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
+    t = max(0.0, car.busy_until_s - building.time) if car.phase != Phase.MOVING else 0.0
+    dwell, travelled, out = 0.0, 0, []
+    for stop in first + second + third:
+        if stop.floor != at:
+            t += dwell + building.kinematics.stop_time(abs(stop.floor - at))
+            travelled += abs(stop.floor - at)
+            at, dwell = stop.floor, 0.0
+        out.append((stop, t, travelled))
+        dwell = dwell_s
+    return out
+
+
+FLOORS = 12
+stops_strategy = st.lists(
+    st.builds(Stop, st.integers(1, FLOORS), st.sampled_from([NONE, UP, DOWN])),
+    unique=True,
+    max_size=14,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    floor=st.integers(1, FLOORS),
+    phase=st.sampled_from([Phase.STOPPED, Phase.MOVING, Phase.BRAKING, Phase.DOORS]),
+    motion=st.sampled_from([UP, DOWN]),
+    direction=st.sampled_from([NONE, UP, DOWN]),
+    deciding=st.booleans(),
+    busy_s=st.floats(-20.0, 40.0),
+    stops=stops_strategy,
+    query=st.builds(Stop, st.integers(1, FLOORS), st.sampled_from([UP, DOWN])),
+    kinematics=st.sampled_from(["constant", "trapezoid"]),
+)
+def test_car_route_estimates_equal_the_first_written_route(
+    floor, phase, motion, direction, deciding, busy_s, stops, query, kinematics
+):
+    """Built at once or stop by stop, a CarRoute orders its stops as the three-sweep route
+    does and gives the same seconds and floors, bit for bit, for stops on it and off it."""
+    moving = phase == Phase.MOVING
+    if moving and not deciding and not 1 < floor < FLOORS:
+        floor = 2 if motion == DOWN else FLOORS - 1  # a committed car has a floor ahead
+    overrides = {
+        "building.floors": FLOORS,
+        "car.kinematics": kinematics,
+        "car.transfer_time_s": 1.5,
+    }
+    if kinematics == "trapezoid":
+        overrides |= {"car.speed_mps": 2.5, "car.accel_mps2": 1.0}
+    env = egcs.parallel_env("paper", overrides=overrides)
+    env.reset(seed=0)
+    building = env.building
+    car = CarView(
+        index=0,
+        floor=floor,
+        position=float(floor),
+        phase=phase,
+        motion=motion if phase in (Phase.MOVING, Phase.BRAKING) else NONE,
+        direction=direction,
+        deciding=deciding and phase in (Phase.STOPPED, Phase.MOVING),
+        persons=0,
+        load_kg=0.0,
+        calls=(),
+        busy_until_s=building.time + busy_s,
+    )
+    grown = CarRoute(building, car)
+    for stop in stops:
+        grown.add(stop)
+    expected = reference_times(building, car, stops)
+    for made in (CarRoute(building, car, stops), grown):
+        assert made.times() == [(s, t) for s, t, _ in expected]
+        assert [s.floor for s in route(origin(car), heading(car), stops)] == [
+            s.floor for s, _, _ in expected
+        ]
+        with_query = stops if query in stops else [*stops, query]
+        _, t, floors = next(e for e in reference_times(building, car, with_query) if e[0] == query)
+        assert made.arrival_s(query) == t
+        assert made.floors_to(query) == floors
 
 
 def situation(policy: str):
@@ -47,9 +148,10 @@ def test_eta_counts_committed_stops():
     # Car 1: 5 floors of 5 s: 25 s. ETA sends car 1 although car 0 is a floor nearer.
     eta, actions = situation("eta")
     assert actions["car_1"] == Action.DOWN
-    car0, car1 = eta.env.building.cars()
-    assert eta.arrival_s(eta.env.building, car0, set(), Stop(5, UP)) == 70.0
-    assert eta.arrival_s(eta.env.building, car1, set(), Stop(5, UP)) == 25.0
+    building = eta.env.building
+    car0, car1 = building.cars()
+    assert CarRoute(building, car0, committed(car0, ())).arrival_s(Stop(5, UP)) == 70.0
+    assert CarRoute(building, car1, committed(car1, ())).arrival_s(Stop(5, UP)) == 25.0
     assert finish(eta, actions)[3] == 1
 
 
