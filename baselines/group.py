@@ -125,8 +125,10 @@ class GroupDispatcher:
             (Stop(*c) for c in building.hall_calls()),
             key=lambda s: -building.call_age_s(s.floor, s.direction),
         )
-        routes = [CarRoute(building, car, committed(car, ())) for car in cars]
         out: dict[Stop, set[int]] = {}
+        if not calls:
+            return out
+        routes = [CarRoute(building, car, committed(car, ())) for car in cars]
         for call in calls:
             ranked = sorted(range(len(cars)), key=lambda i: (self.cost(routes[i], call), i))
             demand = self.demand(building, call)
@@ -140,7 +142,8 @@ class GroupDispatcher:
                     break
         return out
 
-    def cost(self, route: CarRoute, call: Stop) -> float:
+    @staticmethod
+    def cost(route: CarRoute, call: Stop) -> float:
         """How expensive it is for the car on ``route`` to serve ``call``."""
         raise NotImplementedError
 
@@ -208,9 +211,8 @@ class CollectivePolicy(GroupDispatcher):
 
     serves_any_call_ahead = True
 
-    def cost(self, route: CarRoute, call: Stop) -> float:
-        """Floors the car travels before serving ``call`` along its collective route."""
-        return route.floors_to(call)
+    #: Floors the car travels before serving the call along its collective route.
+    cost = staticmethod(CarRoute.floors_to)
 
 
 class EtaPolicy(GroupDispatcher):
@@ -218,7 +220,6 @@ class EtaPolicy(GroupDispatcher):
 
     plans_calls = True
 
-    def cost(self, route: CarRoute, call: Stop) -> float:
-        """Seconds until the car could open for ``call``, stopping first at every stop on
-        its route (its riders' and the calls already given it)."""
-        return route.arrival_s(call)
+    #: Seconds until the car could open for the call, stopping first at every stop on
+    #: its route (its riders' and the calls already given it).
+    cost = staticmethod(CarRoute.arrival_s)

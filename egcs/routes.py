@@ -9,7 +9,7 @@ stop floor (with :data:`MOVERS_PER_STOP` transfers); the simulator itself is exa
 from __future__ import annotations
 
 from bisect import bisect_left
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import NamedTuple
 
 from egcs.sim import BuildingView, CarView, Direction, Phase
@@ -26,7 +26,7 @@ class Stop(NamedTuple):
     direction: Direction
 
 
-def _sweep_key(floor: int, heading: Direction):
+def _sweep_key(floor: int, heading: Direction) -> Callable[[Stop], tuple[int, int]]:
     """The sort key that puts stops in :func:`route` order for a car at ``floor`` heading
     ``heading`` (UP or DOWN): (sweep, floor signed so that the sweep's order ascends)."""
     up = heading == Direction.UP
@@ -75,6 +75,17 @@ def committed(car: CarView, extra: Iterable[Stop]) -> list[Stop]:
     return [Stop(f, Direction.NONE) for f in car.calls] + sorted(extra)
 
 
+class _Sweep(NamedTuple):
+    """A route's stops in visiting order for one sense of its first sweep, with the
+    estimates at each stop."""
+
+    key: Callable[[Stop], tuple[int, int]]  # the order: ``_sweep_key``
+    stops: list[Stop]
+    keys: list[tuple[int, int]]
+    seconds: list[float]  # from now until the car could open there
+    floors: list[int]  # travelled before getting there
+
+
 class CarRoute:
     """A car's collective route (:func:`route`) through a set of stops that can grow, with
     the estimates along it: rest-to-rest runs between stop floors plus a dwell per stop
@@ -96,57 +107,52 @@ class CarRoute:
         self._origin, self._heading = origin(car), heading(car)
         self._stops = list(stops)
         self._above = any(s.floor > self._origin for s in self._stops)
-        #: by the sense of the sweep: the stops in route order, their sort keys, and at
-        #: each the estimated seconds from now and floors travelled (built when asked)
-        self._built: dict[Direction, tuple[list[Stop], list[tuple], list[float], list[int]]] = {}
+        self._sweeps: dict[Direction, _Sweep] = {}  # by sense, built when asked
 
     def add(self, stop: Stop) -> None:
         """Commit the car to ``stop`` too."""
         self._stops.append(stop)
         self._above = self._above or stop.floor > self._origin
-        self._built.clear()
+        self._sweeps.clear()
 
     def times(self) -> list[tuple[Stop, float]]:
         """Every stop in route order with the seconds from now until the car could open
         there, stopping first at every stop before it."""
-        ordered, _, seconds, _ = self._along(self._sense(None))
-        return list(zip(ordered, seconds, strict=True))
+        sweep = self._sweep(self._sense(None))
+        return list(zip(sweep.stops, sweep.seconds, strict=True))
 
     def arrival_s(self, stop: Stop) -> float:
         """Seconds until the car could open for ``stop``, were it on the route."""
-        t, at, dwell = self._before(stop)
+        sweep, p = self._place(stop)
+        if p:  # after the stop before it, and its dwell
+            t, at, dwell = sweep.seconds[p - 1], sweep.stops[p - 1].floor, self._dwell_s
+        else:
+            t, at, dwell = self._start_s, self._origin, 0.0
         return t if stop.floor == at else t + (dwell + self._stop_time(abs(stop.floor - at)))
 
     def floors_to(self, stop: Stop) -> int:
         """Floors the car travels along the route before it serves ``stop``, were it on
         the route."""
-        sense = self._sense(stop)
-        ordered, keys, _, travelled = self._along(sense)
-        p = bisect_left(keys, _sweep_key(self._origin, sense)(stop))
-        if p == 0:
-            return abs(stop.floor - self._origin)
-        return travelled[p - 1] + abs(stop.floor - ordered[p - 1].floor)
+        sweep, p = self._place(stop)
+        if p:
+            return sweep.floors[p - 1] + abs(stop.floor - sweep.stops[p - 1].floor)
+        return abs(stop.floor - self._origin)
 
     def _sense(self, stop: Stop | None) -> Direction:
-        """The sweep's sense with ``stop`` added (None: as the route stands)."""
+        """The first sweep's sense with ``stop`` added (None: as the route stands)."""
         if self._heading != Direction.NONE:
             return self._heading
         above = self._above or (stop is not None and stop.floor > self._origin)
         return Direction.UP if above else Direction.DOWN
 
-    def _before(self, stop: Stop) -> tuple[float, int, float]:
-        """Where the car would be just before serving ``stop`` on the route: the seconds
-        from now, the floor, and the dwell still to come there (none at the origin)."""
-        sense = self._sense(stop)
-        ordered, keys, seconds, _ = self._along(sense)
-        p = bisect_left(keys, _sweep_key(self._origin, sense)(stop))
-        if p == 0:
-            return self._start_s, self._origin, 0.0
-        return seconds[p - 1], ordered[p - 1].floor, self._dwell_s
+    def _place(self, stop: Stop) -> tuple[_Sweep, int]:
+        """The sweep ``stop`` would join and how many of its stops come before it."""
+        sweep = self._sweep(self._sense(stop))
+        return sweep, bisect_left(sweep.keys, sweep.key(stop))
 
-    def _along(self, sense: Direction) -> tuple[list[Stop], list[tuple], list[float], list[int]]:
-        built = self._built.get(sense)
-        if built is None:
+    def _sweep(self, sense: Direction) -> _Sweep:
+        sweep = self._sweeps.get(sense)
+        if sweep is None:
             key = _sweep_key(self._origin, sense)
             ordered = sorted(self._stops, key=key)
             seconds, travelled = [], []
@@ -159,5 +165,6 @@ class CarRoute:
                 seconds.append(t)
                 travelled.append(floors)
                 dwell = self._dwell_s
-            built = self._built[sense] = (ordered, [key(s) for s in ordered], seconds, travelled)
-        return built
+            keys = [key(s) for s in ordered]
+            sweep = self._sweeps[sense] = _Sweep(key, ordered, keys, seconds, travelled)
+        return sweep
