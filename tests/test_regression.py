@@ -82,3 +82,31 @@ def test_dispatch_plays_the_episode_step_plays(policy, mask):
             runs.append((metrics, env.steps, digest(env.sim), env.agents))
         assert runs[0] == runs[1]
         assert runs[0][0]["passengers"] > 0
+
+
+#: sha256 (first 16 hex digits) of every observation and action mask, agent by agent,
+#: at every step of a half-hour window under ``eta`` (seed 1, ``constrained`` masks),
+#: computed on main at 0fe40ed: a faster observation must build the same bytes.
+OBSERVATION_DIGESTS = {
+    ("office_4car", ""): "0cf13cf439747a5c",
+    ("office_4car", "env.hall_sensing=buttons"): "d1af8b390b8f2002",
+    ("office_4car", "env.observation=paper"): "57e7d660db8d948b",
+    ("up_peak_dcs", ""): "65ea01d8c029f769",
+    ("up_peak_dcs", "env.assigner=agent"): "914336072d83991d",
+}
+
+
+@pytest.mark.parametrize("config, setting", sorted(OBSERVATION_DIGESTS))
+def test_observations_are_unchanged(config, setting):
+    overrides = dict([setting.split("=")]) if setting else {}
+    env = egcs.parallel_env(config, overrides={**overrides, "env.action_mask": "constrained"})
+    policy = make_policy("eta", env, seed=1)
+    start = 31000.0 if config == "up_peak_dcs" else 28800.0
+    obs, infos = env.reset(seed=1, options={"start_s": start, "end_s": start + 1800.0})
+    h = hashlib.sha256()
+    while env.agents:
+        for agent in sorted(obs):
+            h.update(obs[agent]["observation"].tobytes())
+            h.update(obs[agent]["action_mask"].tobytes())
+        obs, _, _, _, infos = env.step(policy.act(obs, infos))
+    assert h.hexdigest()[:16] == OBSERVATION_DIGESTS[config, setting]
