@@ -52,7 +52,7 @@ from gymnasium import spaces
 
 from egcs.assign import etd_estimates
 from egcs.config import Config
-from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, Direction, Phase, Simulator
+from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, Car, Direction, Phase, Simulator
 
 #: Hall-call ages are divided by this and capped at 1 (seconds).
 AGE_SCALE_S = 300.0
@@ -66,23 +66,24 @@ def hall_queues(sim: Simulator) -> list[list[int]]:
     return sim.queues[Direction.UP][1:] + sim.queues[Direction.DOWN][1:]
 
 
-def hall_sizes(sim: Simulator) -> np.ndarray:
-    """How many wait at each call, up then down (2F floats)."""
-    return np.fromiter(map(len, hall_queues(sim)), dtype=np.float64, count=2 * sim.floors)
+def hall_lit(sim: Simulator) -> list[float]:
+    """Which hall buttons are lit (0/1), up then down (2F floats)."""
+    return [1.0 if q else 0.0 for q in hall_queues(sim)]
 
 
-def hall_ages(sim: Simulator, sizes: np.ndarray) -> np.ndarray:
+def hall_ages(sim: Simulator) -> list[float]:
     """How long each hall call has waited, up then down, / AGE_SCALE_S and capped at 1 (0
     where dark), as ``env.hall_sensing`` lets the group know it: the oldest waiter's wait
     with ``counts``, the time since the button was registered with ``buttons`` (the
-    vectorised :func:`egcs.sim.call_age_s`)."""
-    t = sim.time
+    :func:`egcs.sim.call_age_s` of every call)."""
+    t, queues = sim.time, hall_queues(sim)
     if sim.config.env.hall_sensing == "counts":
         arrival = sim.arrival_s
-        since = np.array([arrival[q[0]] if q else t for q in hall_queues(sim)])
+        since = [arrival[q[0]] if q else t for q in queues]
     else:
-        since = np.array(sim.call_s[Direction.UP][1:] + sim.call_s[Direction.DOWN][1:])
-    return np.where(sizes > 0, np.minimum((t - since) / AGE_SCALE_S, 1.0), 0.0)
+        since = sim.call_s[Direction.UP][1:] + sim.call_s[Direction.DOWN][1:]
+    ages = zip(queues, since, strict=True)
+    return [min((t - s) / AGE_SCALE_S, 1.0) if q else 0.0 for q, s in ages]
 
 
 def car_load_persons(config: Config) -> float:
@@ -93,17 +94,15 @@ def car_load_persons(config: Config) -> float:
     return max(1.0, by_weight if persons is None else min(persons, by_weight))
 
 
-def car_buttons(sim: Simulator) -> np.ndarray:
-    """Each car's buttons, 0/1 for floors 1..F (one row per car)."""
-    return np.minimum(np.array([car.calls[1:] for car in sim.cars], dtype=np.float64), 1.0)
+def car_buttons(car: Car) -> list[int]:
+    """A car's buttons, 0/1 for floors 1..F."""
+    return [min(n, 1) for n in car.calls[1:]]
 
 
-def car_pickups(sim: Simulator) -> np.ndarray:
-    """Destination control: how many of each car's passengers wait at each call, up then
-    down, floors 1..F (one row of 2F per car)."""
-    up, down = Direction.UP, Direction.DOWN
-    rows = [car.pickups[up][1:] + car.pickups[down][1:] for car in sim.cars]
-    return np.array(rows, dtype=np.float64)
+def car_pickups(car: Car) -> list[int]:
+    """Destination control: how many of the car's passengers wait at each call, up then
+    down, floors 1..F (2F counts)."""
+    return car.pickups[Direction.UP][1:] + car.pickups[Direction.DOWN][1:]
 
 
 def clock(sim: Simulator) -> list[float]:
@@ -137,9 +136,12 @@ class PaperObservation:
         out[:, :3] = [
             [cap, min(car.load_kg, cap), sim.position(i)] for i, car in enumerate(sim.cars)
         ]
-        out[:, 3 : self.own] = car_buttons(sim)
+        out[:, 3 : self.own] = [car_buttons(car) for car in sim.cars]
         # a car's hall buttons: every lit one, or under destination control its own calls
-        out[:, self.own :] = (car_pickups(sim) if self.destination_control else hall_sizes(sim)) > 0
+        if self.destination_control:
+            out[:, self.own :] = [[min(n, 1) for n in car_pickups(car)] for car in sim.cars]
+        else:
+            out[:, self.own :] = hall_lit(sim)
         return list(out)
 
 
@@ -181,38 +183,37 @@ class GroupObservation:
         """Each car's own features followed by its car buttons and, under destination control,
         its pickups (one row per car)."""
         t, span, door, cap = sim.time, self.span, self.door_time_s, self.capacity_kg
-        rows = np.empty((len(sim.cars), self.own))
-        rows[:, : len(self.OWN)] = [
-            (
+        up, down, doors = Direction.UP, Direction.DOWN, Phase.DOORS
+        rows = []
+        for i, car in enumerate(sim.cars):
+            open_ = car.phase == doors
+            row = [
                 (sim.position(i) - 1.0) / span,
-                car.direction == Direction.UP,
-                car.direction == Direction.DOWN,
-                car.motion == Direction.UP,
-                car.motion == Direction.DOWN,
-                car.phase == Phase.DOORS,
-                min((car.busy_until_s - t) / door, 1.0) if car.phase == Phase.DOORS else 0.0,
+                car.direction == up,
+                car.direction == down,
+                car.motion == up,
+                car.motion == down,
+                open_,
+                min((car.busy_until_s - t) / door, 1.0) if open_ else 0.0,
                 min(car.load_kg / cap, 1.0),
                 car.deciding,
-            )
-            for i, car in enumerate(sim.cars)
-        ]
-        buttons = len(self.OWN) + sim.floors
-        rows[:, len(self.OWN) : buttons] = car_buttons(sim)
-        if self.destination_control:
-            rows[:, buttons:] = self.count(car_pickups(sim))
-        return rows
+                *car_buttons(car),
+            ]
+            if self.destination_control:
+                row += [self.count(n) for n in car_pickups(car)]
+            rows.append(row)
+        return np.array(rows, dtype=np.float64)
 
-    def halls(self, sim: Simulator) -> np.ndarray:
+    def halls(self, sim: Simulator) -> list[float]:
         """The hall features shared by every car: buttons, ages, and counts if sensed."""
-        sizes = hall_sizes(sim)
-        features = [sizes > 0, hall_ages(sim, sizes)]
+        features = hall_lit(sim) + hall_ages(sim)
         if self.counts:
-            features.append(self.count(sizes))
-        return np.concatenate(features)
+            features += [self.count(len(q)) for q in hall_queues(sim)]
+        return features
 
-    def count(self, persons: np.ndarray) -> np.ndarray:
-        """Head counts in car loads, capped at 1."""
-        return np.minimum(persons / self.car_load, 1.0)
+    def count(self, persons: int) -> float:
+        """A head count in car loads, capped at 1."""
+        return min(persons / self.car_load, 1.0)
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
