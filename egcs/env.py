@@ -311,7 +311,7 @@ class ElevatorEnv(ParallelEnv):
                     )
                 illegal[i] = True
                 action = Action.IDLE  # the no-op; always physically possible
-            sim.act(i, action)
+            sim.apply(i, action)
             decided[i] = True
         return decided, illegal
 

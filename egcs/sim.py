@@ -362,6 +362,12 @@ class Simulator:
         if not self.legal(index)[action]:
             name = Action(action).name
             raise ValueError(f"act: {name} is not allowed for car {index} now (got {action!r})")
+        self.apply(index, action)
+
+    def apply(self, index: int, action: int) -> None:
+        """:meth:`act` without its checks, for a caller that has made them (the env checks
+        every action against the car's mask, a subset of :meth:`legal`)."""
+        car = self.cars[index]
         car.deciding = False
         self.n_deciding -= 1
         self.decisions += 1
