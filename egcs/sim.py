@@ -66,24 +66,32 @@ class Status(IntEnum):
     ABANDONED = 4
 
 
+# The members as module globals for the hot paths: looking a member up on an Enum class
+# costs about 90 ns in CPython 3.11 (its metaclass defeats the attribute cache), a global
+# about 10 ns, and the event loop compares phases and directions at every turn.
+_IDLE, _OPEN_UP, _OPEN_DOWN, _GO_UP, _GO_DOWN = Action
+_NONE, _UP, _DOWN = Direction
+_STOPPED, _MOVING, _BRAKING, _DOORS = Phase
+_NOT_ARRIVED, _WAITING, _RIDING, _DELIVERED, _ABANDONED = Status
+
 #: The action that opens serving a direction, and the one that moves in it.
-OPEN = {Direction.UP: Action.OPEN_UP, Direction.DOWN: Action.OPEN_DOWN}
-MOVE = {Direction.UP: Action.UP, Direction.DOWN: Action.DOWN}
+OPEN = {_UP: _OPEN_UP, _DOWN: _OPEN_DOWN}
+MOVE = {_UP: _GO_UP, _DOWN: _GO_DOWN}
 
 
 def heading_to(origin: int, destination: int) -> Direction:
     """The direction of a trip from floor ``origin`` to floor ``destination``."""
-    return Direction.UP if destination > origin else Direction.DOWN
+    return _UP if destination > origin else _DOWN
 
 
 def served(floor: int, floors: int, sense: Direction) -> Direction:
     """The direction a stop at ``floor`` serves for a car going ``sense``: a stop at the top
     floor serves down, at the bottom up (DESIGN.md §2); elsewhere ``sense`` (up if none)."""
     if floor == floors:
-        return Direction.DOWN
+        return _DOWN
     if floor == 1:
-        return Direction.UP
-    return sense if sense != Direction.NONE else Direction.UP
+        return _UP
+    return sense if sense != _NONE else _UP
 
 
 _CAR, _PATIENCE = 1, 2  # kinds of heap events
@@ -124,10 +132,10 @@ class Car:
     def __init__(self, index: int, floor: int, floors: int) -> None:
         self.index = index
         self.floor = floor
-        self.phase = Phase.STOPPED
-        self.motion = Direction.NONE  # sense of the current run
-        self.direction = Direction.NONE  # the indicator shown to passengers
-        self.last_run = Direction.NONE  # sense of the previous run (for turn time)
+        self.phase = _STOPPED
+        self.motion = _NONE  # sense of the current run
+        self.direction = _NONE  # the indicator shown to passengers
+        self.last_run = _NONE  # sense of the previous run (for turn time)
         self.deciding = True
         self.asleep = False  # chose IDLE while stopped: waits to be woken
         self.riders: list[int] = []
@@ -136,7 +144,7 @@ class Car:
         self.run_start_s = 0.0  # when the current run left rest (after any turn time)
         self.run_from = floor
         self.run_floors = 0  # floors from run_from to ``floor``
-        self.open_on_arrival = Direction.NONE  # braking to open serving this direction
+        self.open_on_arrival = _NONE  # braking to open serving this direction
         self.busy_until_s = 0.0  # end of the current door cycle, braking or turn
         self.token = 0  # bumps invalidate this car's pending event
         self.energy_j = 0.0  # finished runs and door cycles (standby is by the clock)
@@ -220,7 +228,7 @@ class Simulator:
         n = self.n_passengers = len(rows)
         # advance stops for good once this many have finished (n + 1: never)
         self._stop_after = n if stop_when_done else n + 1
-        self.status = [Status.NOT_ARRIVED] * n
+        self.status = [_NOT_ARRIVED] * n
         self.car_of = [-1] * n
         self.board_s = [float("nan")] * n
         self.alight_s = [float("nan")] * n
@@ -305,16 +313,16 @@ class Simulator:
         if not car.deciding:
             return (True, False, False, False, False)
         top, bottom = car.floor == self.floors, car.floor == 1
-        if car.phase == Phase.MOVING:
-            up = car.motion == Direction.UP and not top
-            down = car.motion == Direction.DOWN and not bottom
+        if car.phase == _MOVING:
+            up = car.motion == _UP and not top
+            down = car.motion == _DOWN and not bottom
             return (True, not top, not bottom, up, down)
         return (True, not top, not bottom, not top, not bottom)
 
     def position(self, index: int) -> float:
         """Car ``index``'s position as a fractional floor (1..F)."""
         car = self.cars[index]
-        if car.phase not in (Phase.MOVING, Phase.BRAKING):
+        if car.phase not in (_MOVING, _BRAKING):
             return float(car.floor)
         elapsed = max(0.0, self.time - car.run_start_s)  # still turning round: not moved yet
         covered = self.kinematics.floors_covered(elapsed, car.run_floors)
@@ -326,11 +334,11 @@ class Simulator:
         up to now, and standby."""
         car, model = self.cars[index], self.energy
         total = car.energy_j + model.standby_w * (self.time - self.start_s)
-        if car.phase == Phase.DOORS:
+        if car.phase == _DOORS:
             total += model.door_w * (self.time - car.doors_since_s)
-        elif car.phase in (Phase.MOVING, Phase.BRAKING):
+        elif car.phase in (_MOVING, _BRAKING):
             covered_m = abs(self.position(index) - car.run_from) * model.floor_m
-            length_m = car.run_floors * model.floor_m if car.phase == Phase.BRAKING else None
+            length_m = car.run_floors * model.floor_m if car.phase == _BRAKING else None
             total += model.run_j(car.load_kg, SIGN[car.motion], covered_m, length_m)
         return total
 
@@ -371,22 +379,22 @@ class Simulator:
         car.deciding = False
         self.n_deciding -= 1
         self.decisions += 1
-        if car.phase == Phase.MOVING:
+        if car.phase == _MOVING:
             self._act_moving(car, action)
         else:
             self._act_stopped(car, action)
 
     def _act_stopped(self, car: Car, action: int) -> None:
-        if action == Action.IDLE:
+        if action == _IDLE:
             self._sleep(car)
-        elif action == Action.OPEN_UP:
-            self._open(car, Direction.UP)
-        elif action == Action.OPEN_DOWN:
-            self._open(car, Direction.DOWN)
+        elif action == _OPEN_UP:
+            self._open(car, _UP)
+        elif action == _OPEN_DOWN:
+            self._open(car, _DOWN)
         else:
-            sense = Direction.UP if action == Action.UP else Direction.DOWN
-            turn = self.turn_time_s if car.last_run not in (Direction.NONE, sense) else 0.0
-            car.phase = Phase.MOVING
+            sense = _UP if action == _GO_UP else _DOWN
+            turn = self.turn_time_s if car.last_run not in (_NONE, sense) else 0.0
+            car.phase = _MOVING
             car.motion = car.direction = sense
             car.run_start_s = self.time + turn
             car.run_from = car.floor
@@ -397,20 +405,20 @@ class Simulator:
             self._continue(car)
 
     def _act_moving(self, car: Car, action: int) -> None:
-        if action in (Action.UP, Action.DOWN):
+        if action in (_GO_UP, _GO_DOWN):
             self._continue(car)
             return
-        if action == Action.OPEN_UP:
-            car.open_on_arrival = Direction.UP
-        elif action == Action.OPEN_DOWN:
-            car.open_on_arrival = Direction.DOWN
+        if action == _OPEN_UP:
+            car.open_on_arrival = _UP
+        elif action == _OPEN_DOWN:
+            car.open_on_arrival = _DOWN
         else:
-            car.open_on_arrival = Direction.NONE
+            car.open_on_arrival = _NONE
         rest_at = car.run_start_s + self.kinematics.stop_time(car.run_floors)
         if rest_at <= self.time:  # constant kinematics: stopping here costs nothing
             self._come_to_rest(car)
         else:
-            car.phase = Phase.BRAKING
+            car.phase = _BRAKING
             car.busy_until_s = rest_at
             self._schedule(car, rest_at)
 
@@ -423,20 +431,20 @@ class Simulator:
         car.asleep = True
         self.n_asleep += 1
         if not car.riders:
-            car.direction = Direction.NONE
+            car.direction = _NONE
         self._schedule(car, self.time + self.idle_max_s)
 
     def _come_to_rest(self, car: Car) -> None:
         """Arrive at rest at ``floor``: open as committed, else a decision point (1)."""
         run_m = car.run_floors * self.energy.floor_m
         self._charge(car, self.energy.run_j(car.load_kg, SIGN[car.motion], run_m, run_m))
-        car.phase = Phase.STOPPED
+        car.phase = _STOPPED
         car.last_run = car.motion
-        car.motion = Direction.NONE
+        car.motion = _NONE
         self._log(car, "stop", 0)
-        if car.open_on_arrival != Direction.NONE:
+        if car.open_on_arrival != _NONE:
             self._open(car, car.open_on_arrival)
-            car.open_on_arrival = Direction.NONE
+            car.open_on_arrival = _NONE
         else:
             self._decide(car)
 
@@ -444,7 +452,7 @@ class Simulator:
         """Start a door cycle: riders for this floor alight, then waiting passengers going
         the ``served`` way board in arrival order while both capacities hold."""
         t, floor = self.time, car.floor
-        car.phase = Phase.DOORS
+        car.phase = _DOORS
         car.doors_since_s = t
         car.direction = served
         self._log(car, "open", served)
@@ -453,7 +461,7 @@ class Simulator:
             staying = []
             for pid in car.riders:
                 if self.destination[pid] == floor:
-                    self.status[pid] = Status.DELIVERED
+                    self.status[pid] = _DELIVERED
                     self.alight_s[pid] = t
                     car.load_kg -= self.weight_kg[pid]
                     moved += 1
@@ -502,7 +510,7 @@ class Simulator:
         )
 
     def _board(self, car: Car, pid: int) -> None:
-        self.status[pid] = Status.RIDING
+        self.status[pid] = _RIDING
         self.board_s[pid] = self.time
         self.car_of[pid] = car.index
         car.riders.append(pid)
@@ -568,7 +576,7 @@ class Simulator:
                 self._clock(t)
                 self._car_event(car)
             else:
-                if self.status[a] != Status.WAITING:
+                if self.status[a] != _WAITING:
                     continue
                 self._clock(t)
                 self._abandon(a)
@@ -621,10 +629,10 @@ class Simulator:
         model, s, t0 = self.energy, self._discount_start, self.time
         total = model.standby_w * len(self.cars) * d
         for car in self.cars:
-            if car.phase == Phase.DOORS:
+            if car.phase == _DOORS:
                 total += model.door_w * d
-            elif car.phase in (Phase.MOVING, Phase.BRAKING):
-                floors = car.run_floors if car.phase == Phase.BRAKING else None
+            elif car.phase in (_MOVING, _BRAKING):
+                floors = car.run_floors if car.phase == _BRAKING else None
                 for begin, finish, accel, speed in self.kinematics.phases(car.run_start_s, floors):
                     lo, hi = max(begin, t0), min(finish, t)
                     if hi <= lo:
@@ -638,19 +646,19 @@ class Simulator:
 
     def _car_event(self, car: Car) -> None:
         phase = car.phase
-        if phase == Phase.MOVING:  # reached the decision point for the next floor
+        if phase == _MOVING:  # reached the decision point for the next floor
             car.floor = car.run_from + SIGN[car.motion] * car.run_floors
             self._log(car, "pass", 0)
             self._decide(car)
-        elif phase == Phase.BRAKING:
+        elif phase == _BRAKING:
             self._come_to_rest(car)
         else:  # a door cycle ended, or an idle car's wait ran out
-            if phase == Phase.DOORS:
+            if phase == _DOORS:
                 self._log(car, "close", 0)
                 self._charge(car, self.energy.door_w * (self.time - car.doors_since_s))
                 if self.queues[car.direction][car.floor]:  # left waiting: pressed anew
                     self.call_s[car.direction][car.floor] = self.time
-            car.phase = Phase.STOPPED
+            car.phase = _STOPPED
             if car.asleep:
                 car.asleep = False
                 self.n_asleep -= 1
@@ -674,7 +682,7 @@ class Simulator:
             self.n_asleep = 0
 
     def _arrive(self, pid: int) -> None:
-        self.status[pid] = Status.WAITING
+        self.status[pid] = _WAITING
         self.n_waiting += 1
         self._waiting_arrival_sum += self.arrival_s[pid]
         if not self.destination_control:
@@ -712,7 +720,7 @@ class Simulator:
         for car in self.cars if assigned is None else (self.cars[assigned],):
             ahead = car.pickups[sense][floor] if assigned is not None else queue
             if (
-                car.phase == Phase.DOORS
+                car.phase == _DOORS
                 and car.floor == floor
                 and car.direction == sense
                 and self._fits(car, pid)
@@ -743,7 +751,7 @@ class Simulator:
         self.queues[sense][floor].remove(pid)
         if self.car_of[pid] >= 0:  # destination control: no longer the car's to pick up
             self.cars[self.car_of[pid]].pickups[sense][floor] -= 1
-        self.status[pid] = Status.ABANDONED
+        self.status[pid] = _ABANDONED
         self.n_waiting -= 1
         self.n_finished += 1
         self._waiting_arrival_sum -= self.arrival_s[pid]
@@ -865,9 +873,7 @@ class BuildingView:
     def hall_calls(self) -> list[tuple[int, Direction]]:
         """Every lit hall button as ``(floor, direction)``: up calls, then down calls."""
         queues = self._sim.queues
-        return [
-            (f, d) for d in (Direction.UP, Direction.DOWN) for f, q in enumerate(queues[d]) if q
-        ]
+        return [(f, d) for d in (_UP, _DOWN) for f, q in enumerate(queues[d]) if q]
 
     @property
     def registering(self) -> tuple[int, int] | None:
@@ -881,9 +887,7 @@ class BuildingView:
         if not self.destination_control:
             return self.hall_calls()
         pickups = self._sim.cars[index].pickups
-        return [
-            (f, d) for d in (Direction.UP, Direction.DOWN) for f, n in enumerate(pickups[d]) if n
-        ]
+        return [(f, d) for d in (_UP, _DOWN) for f, n in enumerate(pickups[d]) if n]
 
     def call_for(self, index: int, floor: int, direction: Direction) -> bool:
         """Whether car ``index`` may serve a call at ``floor`` going ``direction`` (one of
@@ -896,7 +900,7 @@ class BuildingView:
         sim = self._sim
         return [
             (sim.origin[p], sim.destination[p])
-            for d in (Direction.UP, Direction.DOWN)
+            for d in (_UP, _DOWN)
             for queue in sim.queues[d]
             for p in queue
             if sim.car_of[p] == index
