@@ -11,6 +11,8 @@ inside each timed run):
   simulator;
 - a 60-floor, 12-car office day, and how the cost per passenger grows with floors and
   cars (events and decisions per passenger, observation size);
+- the ``eta`` dispatcher, whose cost grows with the lit calls times the cars: an
+  ``office_4car`` day, and the 60-floor, 12-car morning peak (08:00-10:00);
 - ``egcs train`` building steps per second.
 
     python benchmarks/bench_sim.py [--runs 5] [--quick]
@@ -39,6 +41,7 @@ from egcs.traffic import generate
 
 EGCS = str(Path(sys.executable).with_name("egcs"))
 TOWER = {"building.floors": 60, "building.cars": 12, "traffic.workers_per_car": 300}
+MORNING_PEAK = {"start_s": 28800.0, "end_s": 36000.0}  # 08:00-10:00
 
 
 def median_s(run: Callable[[int], object], runs: int) -> float:
@@ -58,10 +61,15 @@ def command(*args: str) -> Callable[[int], object]:
     return run
 
 
-def through_run_episode(config: str, overrides: dict | None = None) -> Callable[[int], dict]:
+def through_run_episode(
+    config: str,
+    overrides: dict | None = None,
+    policy: str = "naive",
+    options: dict | None = None,
+) -> Callable[[int], dict]:
     def run(seed: int) -> dict:
         env = egcs.parallel_env(config, overrides=overrides)
-        return run_episode(env, make_policy("naive", env, seed=seed), seed=seed)
+        return run_episode(env, make_policy(policy, env, seed=seed), seed=seed, options=options)
 
     return run
 
@@ -130,6 +138,11 @@ def main() -> None:
         ("paper reset/step with observations", through_step("paper")),
         ("paper simulator alone", on_simulator("paper")),
         ("60 floors 12 cars run_episode naive", through_run_episode("office_4car", TOWER)),
+        ("office_4car run_episode eta", through_run_episode("office_4car", policy="eta")),
+        (
+            "60 floors 12 cars eta, 08:00-10:00",
+            through_run_episode("office_4car", TOWER, "eta", MORNING_PEAK),
+        ),
     ]
     print(f"{'figure':<44} {'wall s':>8}")
     for name, run in rows:

@@ -65,9 +65,8 @@ def nearest(building: BuildingView, origin: int, destination: int) -> int:
     pickup, _ = _call(origin, destination)
 
     def floors(car: CarView) -> int:
-        return CarRoute(building, car, committed(car, _pickups(building, car.index))).floors_to(
-            pickup
-        )
+        route = CarRoute(building, car, committed(car, _pickups(building, car.index)))
+        return route.floors_to(pickup)
 
     assigned = [building.assigned(i) for i in range(building.n_cars)]
     return min(_open_cars(building, pickup, assigned), key=lambda i: (floors(building.car(i)), i))

@@ -66,17 +66,17 @@ def hall_queues(sim: Simulator) -> list[list[int]]:
     return sim.queues[Direction.UP][1:] + sim.queues[Direction.DOWN][1:]
 
 
-def hall_lit(sim: Simulator) -> list[float]:
-    """Which hall buttons are lit (0/1), up then down (2F floats)."""
-    return [1.0 if q else 0.0 for q in hall_queues(sim)]
+def hall_lit(queues: list[list[int]]) -> list[float]:
+    """Which of the hall ``queues`` (:func:`hall_queues`) have their button lit (0/1)."""
+    return [1.0 if q else 0.0 for q in queues]
 
 
-def hall_ages(sim: Simulator) -> list[float]:
-    """How long each hall call has waited, up then down, / AGE_SCALE_S and capped at 1 (0
-    where dark), as ``env.hall_sensing`` lets the group know it: the oldest waiter's wait
-    with ``counts``, the time since the button was registered with ``buttons`` (the
-    :func:`egcs.sim.call_age_s` of every call)."""
-    t, queues = sim.time, hall_queues(sim)
+def hall_ages(sim: Simulator, queues: list[list[int]]) -> list[float]:
+    """How long each hall call (``queues``: :func:`hall_queues`) has waited, /
+    AGE_SCALE_S and capped at 1 (0 where dark), as ``env.hall_sensing`` lets the group
+    know it: the oldest waiter's wait with ``counts``, the time since the button was
+    registered with ``buttons`` (the :func:`egcs.sim.call_age_s` of every call)."""
+    t = sim.time
     if sim.config.env.hall_sensing == "counts":
         arrival = sim.arrival_s
         since = [arrival[q[0]] if q else t for q in queues]
@@ -94,9 +94,14 @@ def car_load_persons(config: Config) -> float:
     return max(1.0, by_weight if persons is None else min(persons, by_weight))
 
 
+def lit(counts: list[int]) -> list[int]:
+    """0/1 for each count: whether anyone is counted there."""
+    return [min(n, 1) for n in counts]
+
+
 def car_buttons(car: Car) -> list[int]:
     """A car's buttons, 0/1 for floors 1..F."""
-    return [min(n, 1) for n in car.calls[1:]]
+    return lit(car.calls[1:])
 
 
 def car_pickups(car: Car) -> list[int]:
@@ -139,9 +144,9 @@ class PaperObservation:
         out[:, 3 : self.own] = [car_buttons(car) for car in sim.cars]
         # a car's hall buttons: every lit one, or under destination control its own calls
         if self.destination_control:
-            out[:, self.own :] = [[min(n, 1) for n in car_pickups(car)] for car in sim.cars]
+            out[:, self.own :] = [lit(car_pickups(car)) for car in sim.cars]
         else:
-            out[:, self.own :] = hall_lit(sim)
+            out[:, self.own :] = hall_lit(hall_queues(sim))
         return list(out)
 
 
@@ -206,9 +211,10 @@ class GroupObservation:
 
     def halls(self, sim: Simulator) -> list[float]:
         """The hall features shared by every car: buttons, ages, and counts if sensed."""
-        features = hall_lit(sim) + hall_ages(sim)
+        queues = hall_queues(sim)
+        features = hall_lit(queues) + hall_ages(sim, queues)
         if self.counts:
-            features += [self.count(len(q)) for q in hall_queues(sim)]
+            features += [self.count(len(q)) for q in queues]
         return features
 
     def count(self, persons: int) -> float:

@@ -27,8 +27,10 @@ class Stop(NamedTuple):
 
 
 def _sweep_key(floor: int, heading: Direction) -> Callable[[Stop], tuple[int, int]]:
-    """The sort key that puts stops in :func:`route` order for a car at ``floor`` heading
-    ``heading`` (UP or DOWN): (sweep, floor signed so that the sweep's order ascends)."""
+    """The sort key of the collective route for a car at ``floor`` heading ``heading`` (UP
+    or DOWN): first everything ahead it can serve on the way, then the opposite sweep,
+    then the rest; within each sweep, floors in the order it passes them (sorting is
+    stable: stops on one floor of one sweep keep their order)."""
     up = heading == Direction.UP
     back = OPPOSITE[heading]
     sign = 1 if up else -1
@@ -41,20 +43,6 @@ def _sweep_key(floor: int, heading: Direction) -> Callable[[Stop], tuple[int, in
         return 2, sign * s.floor  # behind, going this way: the sweep after
 
     return key
-
-
-def _sense(floor: int, heading: Direction, stops: Iterable[Stop]) -> Direction:
-    """``heading``, or for a car with none the way to its first stop: up if any is above."""
-    if heading != Direction.NONE:
-        return heading
-    return Direction.UP if any(s.floor > floor for s in stops) else Direction.DOWN
-
-
-def route(floor: int, heading: Direction, stops: list[Stop]) -> list[Stop]:
-    """The order in which a car at ``floor`` heading ``heading`` visits ``stops``: first
-    everything ahead it can serve on the way, then the opposite sweep, then the rest
-    (stops on one floor of one sweep keep their order in ``stops``)."""
-    return sorted(stops, key=_sweep_key(floor, _sense(floor, heading, stops)))
 
 
 def origin(car: CarView) -> int:
@@ -87,7 +75,9 @@ class _Sweep(NamedTuple):
 
 
 class CarRoute:
-    """A car's collective route (:func:`route`) through a set of stops that can grow, with
+    """A car's collective route through a set of stops that can grow: first everything
+    ahead it can serve on the way, then the opposite sweep, then the rest (a car with no
+    heading sweeps first towards its stops above, if any); with
     the estimates along it: rest-to-rest runs between stop floors plus a dwell per stop
     floor (door time and :data:`MOVERS_PER_STOP` transfers); a stop on the floor of the
     one before shares its door cycle.
@@ -95,7 +85,8 @@ class CarRoute:
     For any stop, on the route or not, :meth:`arrival_s` and :meth:`floors_to` tell what
     the car would take to serve it were it added, without rebuilding the route: the
     figures are those of the route with it added, bit for bit (the same sums, in the same
-    order), at a binary search each.
+    order). A change to the route costs a sort at the next question, a question then a
+    binary search.
     """
 
     def __init__(self, building: BuildingView, car: CarView, stops: Iterable[Stop] = ()) -> None:
@@ -151,6 +142,7 @@ class CarRoute:
         return sweep, bisect_left(sweep.keys, sweep.key(stop))
 
     def _sweep(self, sense: Direction) -> _Sweep:
+        """The route in order for a first sweep going ``sense``, with its estimates."""
         sweep = self._sweeps.get(sense)
         if sweep is None:
             key = _sweep_key(self._origin, sense)

@@ -9,16 +9,26 @@ from hypothesis import strategies as st
 
 import egcs
 from baselines import make_policy, run_episode
-from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed, heading, origin, route
+from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed, heading, origin
 from egcs.sim import Action, CarView, Direction, Phase
 
 UP, DOWN, NONE = Direction.UP, Direction.DOWN, Direction.NONE
 
 
+def car_view(building, floor: int, phase=Phase.STOPPED, direction=NONE, **state) -> CarView:
+    """Car 0 of ``building`` as a dispatcher would see it, empty unless told otherwise."""
+    fields = {"motion": NONE, "direction": direction, "deciding": False} | state
+    fields.setdefault("busy_until_s", building.time)
+    return CarView(0, floor, float(floor), phase, persons=0, load_kg=0.0, calls=(), **fields)
+
+
 def test_route_serves_ahead_then_sweeps_back():
+    env = egcs.parallel_env("paper", overrides={"building.floors": 10})
+    env.reset(seed=0)
     stops = [Stop(7, NONE), Stop(3, UP), Stop(9, DOWN), Stop(2, DOWN), Stop(6, UP)]
-    assert [s.floor for s in route(5, UP, stops)] == [6, 7, 9, 2, 3]
-    assert [s.floor for s in route(5, DOWN, stops)] == [2, 3, 6, 7, 9]
+    for direction, floors in ((UP, [6, 7, 9, 2, 3]), (DOWN, [2, 3, 6, 7, 9])):
+        car = car_view(env.building, 5, direction=direction)
+        assert [s.floor for s, _ in CarRoute(env.building, car, stops).times()] == floors
 
 
 def reference_times(building, car: CarView, stops: list[Stop]) -> list[tuple[Stop, float, int]]:
@@ -92,32 +102,32 @@ def test_car_route_estimates_equal_the_first_written_route(
     env = egcs.parallel_env("paper", overrides=overrides)
     env.reset(seed=0)
     building = env.building
-    car = CarView(
-        index=0,
-        floor=floor,
-        position=float(floor),
-        phase=phase,
+    car = car_view(
+        building,
+        floor,
+        phase,
+        direction,
         motion=motion if phase in (Phase.MOVING, Phase.BRAKING) else NONE,
-        direction=direction,
         deciding=deciding and phase in (Phase.STOPPED, Phase.MOVING),
-        persons=0,
-        load_kg=0.0,
-        calls=(),
         busy_until_s=building.time + busy_s,
     )
-    grown = CarRoute(building, car)
-    for stop in stops:
+
+    def agrees(made: CarRoute, stops: list[Stop]) -> None:
+        expected = reference_times(building, car, stops)
+        assert made.times() == [(s, t) for s, t, _ in expected]  # the order, and the seconds
+        for asked in (query, Stop(FLOORS + 1 - query.floor, query.direction)):  # above, below
+            with_asked = stops if asked in stops else [*stops, asked]
+            reference = reference_times(building, car, with_asked)
+            _, t, floors = next(e for e in reference if e[0] == asked)
+            assert made.arrival_s(asked) == t
+            assert made.floors_to(asked) == floors
+
+    agrees(CarRoute(building, car, stops), stops)
+    grown = CarRoute(building, car)  # asked between additions, as eta asks
+    for k, stop in enumerate(stops):
+        agrees(grown, stops[:k])
         grown.add(stop)
-    expected = reference_times(building, car, stops)
-    for made in (CarRoute(building, car, stops), grown):
-        assert made.times() == [(s, t) for s, t, _ in expected]
-        assert [s.floor for s in route(origin(car), heading(car), stops)] == [
-            s.floor for s, _, _ in expected
-        ]
-        with_query = stops if query in stops else [*stops, query]
-        _, t, floors = next(e for e in reference_times(building, car, with_query) if e[0] == query)
-        assert made.arrival_s(query) == t
-        assert made.floors_to(query) == floors
+    agrees(grown, stops)
 
 
 def situation(policy: str):

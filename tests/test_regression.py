@@ -86,7 +86,8 @@ def test_dispatch_plays_the_episode_step_plays(policy, mask):
 
 #: sha256 (first 16 hex digits) of every observation and action mask, agent by agent,
 #: at every step of a half-hour window under ``eta`` (seed 1, ``constrained`` masks),
-#: computed on main at 0fe40ed: a faster observation must build the same bytes.
+#: computed on main at 0fe40ed and the same on a6048ba, before any of this speed work: a
+#: faster observation must build the same bytes.
 OBSERVATION_DIGESTS = {
     ("office_4car", ""): "0cf13cf439747a5c",
     ("office_4car", "env.hall_sensing=buttons"): "d1af8b390b8f2002",
