@@ -13,9 +13,10 @@ inside each timed run):
   cars (events and decisions per passenger, observation size);
 - the ``eta`` dispatcher, whose cost grows with the lit calls times the cars: an
   ``office_4car`` day, and the 60-floor, 12-car morning peak (08:00-10:00);
-- ``egcs train`` building steps per second.
+- ``egcs train`` building steps per second, and how its loop splits between acting,
+  stepping the buildings and learning.
 
-    python benchmarks/bench_sim.py [--runs 5] [--quick]
+    python benchmarks/bench_sim.py [--runs 5] [--quick] [--only TEXT]
 """
 
 from __future__ import annotations
@@ -116,11 +117,44 @@ def train_steps_per_s(config: str, steps: int) -> float:
         return float(last[header.index("step")]) / wall
 
 
+def train_split_ms(config: str, steps: int) -> dict[str, float]:
+    """Milliseconds per vector step of ``egcs train``'s loop (default hyperparameters, one
+    torch thread) spent acting, stepping the buildings and learning, measured from the
+    first gradient step to ``steps`` building steps."""
+    import torch
+
+    from baselines.dqn.train import DQNConfig, Run, epsilon
+
+    hp = DQNConfig(steps=steps)
+    torch.set_num_threads(hp.torch_threads)
+    run = Run(egcs.load_config(config), hp)
+    spent = dict.fromkeys(("act", "step buildings", "learn"), 0.0)
+    vector_steps = 0
+    while run.step < steps:
+        learning = min(b.size for b in run.buffers) >= hp.learning_starts
+        t0 = time.perf_counter()
+        actions = run.act(epsilon(hp, run.step))
+        t1 = time.perf_counter()
+        run.env_step(actions)
+        t2 = time.perf_counter()
+        if (run.step // hp.num_envs) % hp.train_every == 0:
+            run.learn()
+        t3 = time.perf_counter()
+        if learning:
+            vector_steps += 1
+            for key, dt in zip(spent, (t1 - t0, t2 - t1, t3 - t2), strict=True):
+                spent[key] += dt
+    return {key: 1e3 * total / max(1, vector_steps) for key, total in spent.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="skip the scaling grid and train")
     parser.add_argument("--train-steps", type=int, default=20_000)
+    parser.add_argument(
+        "--only", metavar="TEXT", help="only the figures whose name holds TEXT (no grid, no train)"
+    )
     args = parser.parse_args()
     runs = args.runs
     print(f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
@@ -146,8 +180,9 @@ def main() -> None:
     ]
     print(f"{'figure':<44} {'wall s':>8}")
     for name, run in rows:
-        print(f"{name:<44} {median_s(run, runs):8.3f}", flush=True)
-    if args.quick:
+        if args.only is None or args.only in name:
+            print(f"{name:<44} {median_s(run, runs):8.3f}", flush=True)
+    if args.quick or args.only is not None:
         return
 
     print("\ncost per passenger of an office day (naive, simulator alone, median of 3 runs)")
@@ -170,6 +205,9 @@ def main() -> None:
     for config in ("paper", "office_4car"):
         rate = train_steps_per_s(config, args.train_steps)
         print(f"{config:<12} {rate:8.0f} steps/s", flush=True)
+    print(f"\negcs train's loop on paper, ms per vector step ({args.train_steps} steps, one run)")
+    for part, ms in train_split_ms("paper", args.train_steps).items():
+        print(f"{part:<16} {ms:6.2f}", flush=True)
 
 
 if __name__ == "__main__":
