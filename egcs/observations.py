@@ -46,6 +46,7 @@ other car's block, the clock:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 from gymnasium import spaces
@@ -64,11 +65,6 @@ DAY_S = 86400.0
 def hall_queues(sim: Simulator) -> list[list[int]]:
     """The hall queues, up then down, floors 1..F (2F lists of passengers)."""
     return sim.queues[Direction.UP][1:] + sim.queues[Direction.DOWN][1:]
-
-
-def hall_lit(queues: list[list[int]]) -> list[float]:
-    """Which of the hall ``queues`` (:func:`hall_queues`) have their button lit (0/1)."""
-    return [1.0 if q else 0.0 for q in queues]
 
 
 def hall_ages(sim: Simulator, queues: list[list[int]]) -> list[float]:
@@ -94,8 +90,8 @@ def car_load_persons(config: Config) -> float:
     return max(1.0, by_weight if persons is None else min(persons, by_weight))
 
 
-def lit(counts: list[int]) -> list[int]:
-    """0/1 for each count: whether anyone is counted there."""
+def lit(counts: Iterable[int]) -> list[int]:
+    """0/1 for each count: whether anyone is counted there (a button is lit)."""
     return [min(n, 1) for n in counts]
 
 
@@ -146,7 +142,7 @@ class PaperObservation:
         if self.destination_control:
             out[:, self.own :] = [lit(car_pickups(car)) for car in sim.cars]
         else:
-            out[:, self.own :] = hall_lit(hall_queues(sim))
+            out[:, self.own :] = lit(map(len, hall_queues(sim)))
         return list(out)
 
 
@@ -212,7 +208,7 @@ class GroupObservation:
     def halls(self, sim: Simulator) -> list[float]:
         """The hall features shared by every car: buttons, ages, and counts if sensed."""
         queues = hall_queues(sim)
-        features = hall_lit(queues) + hall_ages(sim, queues)
+        features = lit(map(len, queues)) + hall_ages(sim, queues)
         if self.counts:
             features += [self.count(len(q)) for q in queues]
         return features
