@@ -92,7 +92,7 @@ def car_load_persons(config: Config) -> float:
 
 def lit(counts: Iterable[int]) -> list[int]:
     """0/1 for each count: whether anyone is counted there (a button is lit)."""
-    return [min(n, 1) for n in counts]
+    return [1 if n else 0 for n in counts]
 
 
 def car_buttons(car: Car) -> list[int]:
@@ -201,7 +201,7 @@ class GroupObservation:
                 *car_buttons(car),
             ]
             if self.destination_control:
-                row += [self.count(n) for n in car_pickups(car)]
+                row += self.loads(car_pickups(car))
             rows.append(row)
         return np.array(rows, dtype=np.float64)
 
@@ -210,12 +210,13 @@ class GroupObservation:
         queues = hall_queues(sim)
         features = lit(map(len, queues)) + hall_ages(sim, queues)
         if self.counts:
-            features += [self.count(len(q)) for q in queues]
+            features += self.loads(map(len, queues))
         return features
 
-    def count(self, persons: int) -> float:
-        """A head count in car loads, capped at 1."""
-        return min(persons / self.car_load, 1.0)
+    def loads(self, persons: Iterable[int]) -> list[float]:
+        """Head counts in car loads, each capped at 1."""
+        load = self.car_load
+        return [min(n / load, 1.0) for n in persons]
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
