@@ -5,7 +5,8 @@ VM's wall timings drift by ±25 % from run to run and by more from day to day.
 Each revision is checked out in a temporary git worktree. Each workload is counted
 twice under callgrind, once whole and once stopping after its set-up (imports, config,
 env and policy), and the difference is the episode's instructions. Every run is made
-once without valgrind first, so that byte-compiling is not counted.
+once without valgrind first, so that byte-compiling is not counted, and with a fixed
+``PYTHONHASHSEED``, so that string hashing does not move the count.
 
     python benchmarks/instructions.py REV [REV ...]   # e.g. a6048ba HEAD
 
@@ -62,6 +63,7 @@ def instructions(checkout: Path, workload: tuple, part: str) -> int:
     code = SNIPPET.format(workload=workload)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env["PYTHONPATH"] = str(checkout)
+    env["PYTHONHASHSEED"] = "0"  # string hashing varies the count by about 1 % otherwise
     args = [sys.executable, "-c", code, part]
     subprocess.run(args, env=env, check=True, cwd=checkout)  # byte-compile, uncounted
     with tempfile.TemporaryDirectory() as tmp:
