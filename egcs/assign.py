@@ -21,7 +21,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed
+from egcs.routes import CarRoute, Stop, committed
 from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, CarView, Direction, heading_to
 
 Assigner = Callable[[BuildingView, int, int], int]
@@ -88,16 +88,19 @@ def etd_cost(
         stops.add(their_pickup)
         bound[their_drop] += 1
     stops |= {s for s in bound if s.direction != Direction.NONE}
-    before = dict(CarRoute(building, car, committed(car, stops)).times())
-    after = CarRoute(building, car, committed(car, stops | {pickup, drop})).times()
+    route = CarRoute(building, car, committed(car, stops))
+    before = dict(route.times())
+    for stop in (pickup, drop):
+        if stop not in stops:
+            route.add(stop)
+    after = route.times()
     at = dict(after)
     order = [stop for stop, _ in after]
     if order.index(drop) > order.index(pickup):
         own = at[drop]
     else:  # the route passes the drop-off floor first: ride there straight after pickup
-        cfg = building.config.car
-        dwell = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
-        own = at[pickup] + dwell + building.kinematics.stop_time(abs(drop.floor - pickup.floor))
+        ride_s = building.kinematics.stop_time(abs(drop.floor - pickup.floor))
+        own = at[pickup] + route.dwell_s + ride_s
     delay = sum(n * (at[s] - before[s]) for s, n in bound.items())
     return own + delay
 

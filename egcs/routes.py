@@ -91,7 +91,9 @@ class CarRoute:
 
     def __init__(self, building: BuildingView, car: CarView, stops: Iterable[Stop] = ()) -> None:
         cfg = building.config.car
-        self._dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
+        #: Seconds a planned stop is estimated to hold the car: one door cycle and
+        #: MOVERS_PER_STOP transfers.
+        self.dwell_s = cfg.door_time_s + cfg.transfer_time_s * MOVERS_PER_STOP
         self._stop_time = building.kinematics.stop_time
         moving = car.phase == Phase.MOVING
         self._start_s = 0.0 if moving else max(0.0, car.busy_until_s - building.time)
@@ -116,7 +118,7 @@ class CarRoute:
         """Seconds until the car could open for ``stop``, were it on the route."""
         sweep, p = self._place(stop)
         if p:  # after the stop before it, and its dwell
-            t, at, dwell = sweep.seconds[p - 1], sweep.stops[p - 1].floor, self._dwell_s
+            t, at, dwell = sweep.seconds[p - 1], sweep.stops[p - 1].floor, self.dwell_s
         else:
             t, at, dwell = self._start_s, self._origin, 0.0
         return t if stop.floor == at else t + (dwell + self._stop_time(abs(stop.floor - at)))
@@ -156,7 +158,7 @@ class CarRoute:
                     at, dwell = stop.floor, 0.0
                 seconds.append(t)
                 travelled.append(floors)
-                dwell = self._dwell_s
+                dwell = self.dwell_s
             keys = [key(s) for s in ordered]
             sweep = self._sweeps[sense] = _Sweep(key, ordered, keys, seconds, travelled)
         return sweep

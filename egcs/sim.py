@@ -66,9 +66,10 @@ class Status(IntEnum):
     ABANDONED = 4
 
 
-# The members as module globals for the hot paths: looking a member up on an Enum class
-# costs about 90 ns in CPython 3.11 (its metaclass defeats the attribute cache), a global
-# about 10 ns, and the event loop compares phases and directions at every turn.
+# The members as module globals for the hot paths: in CPython 3.11 looking a member up on
+# its Enum class is several times slower than reading a global (the Enum metaclass
+# defeats the attribute cache), and the event loop compares phases and directions at
+# every turn.
 _IDLE, _OPEN_UP, _OPEN_DOWN, _GO_UP, _GO_DOWN = Action
 _NONE, _UP, _DOWN = Direction
 _STOPPED, _MOVING, _BRAKING, _DOORS = Phase
