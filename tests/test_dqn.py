@@ -131,6 +131,41 @@ def test_transition_builder_on_a_scripted_episode():
     assert builder.open == [None, None]
 
 
+def test_n_step_transitions_join_consecutive_decisions_of_a_car():
+    g = 0.9
+    builder = TransitionBuilder(1, gamma=g, n_step=2)
+    m = np.ones((1, 5), dtype=bool)
+    no, yes = np.zeros(1, bool), np.ones(1, bool)
+
+    def step(reward, dt, terminated=no, truncated=no, final=None):
+        obs = np.array([[100.0 + reward]])
+        return builder.step(
+            np.array([reward]), np.array([dt]), terminated, truncated, yes, obs, m, final or {}
+        )
+
+    builder.start(0, np.array([0.0]), m[0], action=1)
+    assert step(-1.0, 2.0) == []  # one decision: the chain waits for a second
+    builder.start(0, np.array([1.0]), m[0], action=2, guided=True)
+    (t,) = step(-2.0, 3.0)
+    assert (t.obs.tolist(), t.action, t.guided, t.dt) == ([0.0], 1, False, 5.0)
+    assert t.reward == pytest.approx(-1.0 + g**2 * -2.0)
+    assert t.discount == pytest.approx(g**5) and t.next_obs.tolist() == [98.0]
+    # a termination closes both chains still open: two decisions, then one
+    builder.start(0, np.array([2.0]), m[0], action=3)
+    two, one = step(-4.0, 1.0, terminated=yes, final={0: (np.array([9.0]), m[0])})
+    assert (two.action, two.guided, two.dt, two.discount) == (2, True, 4.0, 0.0)
+    assert two.reward == pytest.approx(-2.0 + g**3 * -4.0) and two.next_obs.tolist() == [9.0]
+    assert (one.action, one.reward, one.dt, one.discount) == (3, -4.0, 1.0, 0.0)
+    # a truncation that finds the car busy drops its open transition, not the chain before
+    builder.start(0, np.array([3.0]), m[0], action=4)
+    assert step(-1.0, 2.0) == []
+    builder.start(0, np.array([4.0]), m[0], action=1)
+    busy = np.array([True, False, False, False, False])
+    (t,) = step(-3.0, 1.0, truncated=yes, final={0: (np.array([8.0]), busy)})
+    assert (t.action, t.reward, t.discount, t.next_obs.tolist()) == (4, -1.0, g**2, [99.0])
+    assert builder.open == [None] and builder.chains == [[]]
+
+
 SMALL = [
     "--config", "paper",
     "--set", "building.cars=2",

@@ -9,11 +9,17 @@ transition's discount is ``γ^τ`` over all the seconds it spans. A termination 
 transition with no bootstrap. A truncation bootstraps from the final observation if the
 car is at a decision point there; a busy car's open transition is dropped, since no
 target is ever learned for a state where the car cannot choose.
+
+With ``n_step`` = k > 1 a stored transition joins k consecutive ones of a car (Rainbow's
+and DQfD's n-step returns, over decisions): ``R = R_1 + γ^{dt_1} R_2 + …``, the discount
+``γ^{dt_1 + … + dt_k}`` and the k-th one's next state. The episode's end closes every
+chain a car still has open with what it has (so the last transitions of an episode span
+fewer decisions).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,11 +43,15 @@ class Transition:
 
 
 class TransitionBuilder:
-    """Open transitions for ``n`` sub-envs; ``gamma`` is the discount per simulated second."""
+    """Open transitions for ``n`` sub-envs; ``gamma`` is the discount per simulated second,
+    ``n_step`` the decisions a stored transition spans."""
 
-    def __init__(self, n: int, gamma: float) -> None:
+    def __init__(self, n: int, gamma: float, n_step: int = 1) -> None:
         self.gamma = gamma
+        self.n_step = n_step
         self.open: list[list | None] = [None] * n  # [start, reward, elapsed]
+        #: by sub-env, its last one-decision transitions not yet joined into an n-step one
+        self.chains: list[list[Transition]] = [[] for _ in range(n)]
 
     def start(
         self, index: int, obs: np.ndarray, mask: np.ndarray, action: int, guided: bool = False
@@ -76,31 +86,48 @@ class TransitionBuilder:
             reward, elapsed = fold_discounted(
                 reward, elapsed, float(rewards[i]), float(dts[i]), self.gamma
             )
-            if terminated[i] or truncated[i] or deciding[i]:
-                self.open[i] = None
-                if terminated[i]:
-                    discount, s2, m2 = 0.0, *final_obs[i]
-                elif truncated[i]:
-                    discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
-                    if not m2[1:].any():
-                        continue  # busy (a dispatcher: nobody registering) at the cut
-                else:
-                    discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
-                obs, mask, action, guided = begun
-                closed.append(
-                    Transition(
-                        i,
-                        obs,
-                        mask,
-                        action,
-                        guided,
-                        reward,
-                        elapsed,
-                        discount,
-                        s2.copy(),
-                        m2.copy(),
-                    )
-                )
-            else:
+            ended = bool(terminated[i] or truncated[i])
+            if not (ended or deciding[i]):
                 pending[1], pending[2] = reward, elapsed
+                continue
+            self.open[i] = None
+            if terminated[i]:
+                discount, s2, m2 = 0.0, *final_obs[i]
+            elif truncated[i]:
+                discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
+            else:
+                discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
+            chain = self.chains[i]
+            if not (truncated[i] and not terminated[i] and not m2[1:].any()):
+                # (else busy, or a dispatcher with nobody registering, at the cut: dropped)
+                obs, mask, action, guided = begun
+                one = Transition(
+                    i, obs, mask, action, guided, reward, elapsed, discount, s2.copy(), m2.copy()
+                )
+                chain.append(one)
+            if ended:
+                closed += [self._join(chain[k:]) for k in range(len(chain))]
+                chain.clear()
+            elif len(chain) == self.n_step:
+                closed.append(self._join(chain))
+                del chain[0]
         return closed
+
+    def _join(self, chain: list[Transition]) -> Transition:
+        """Consecutive transitions of one car as one: their rewards discounted from the
+        first decision, the discount over all their seconds (0 if the last terminated)."""
+        if len(chain) == 1:
+            return chain[0]
+        reward = elapsed = 0.0
+        for t in chain:
+            reward, elapsed = fold_discounted(reward, elapsed, t.reward, t.dt, self.gamma)
+        last = chain[-1]
+        discount = 0.0 if last.discount == 0.0 else self.gamma**elapsed
+        return replace(
+            chain[0],
+            reward=reward,
+            dt=elapsed,
+            discount=discount,
+            next_obs=last.next_obs,
+            next_mask=last.next_mask,
+        )

@@ -73,6 +73,7 @@ RANGES = {
     "learning_starts": (0, INF, (True, False)),
     "train_every": (1, INF, (True, False)),
     "tau": (0.0, 1.0, (False, True)),
+    "n_step": (1, INF, (True, False)),
     "epsilon_start": (0.0, 1.0, (True, True)),
     "epsilon_end": (0.0, 1.0, (True, True)),
     "epsilon_decay_steps": (0, INF, (True, False)),
@@ -123,6 +124,9 @@ class DQNConfig:
     """Vector steps between gradient steps."""
     tau: float = 0.005
     """Polyak rate of the target network, per gradient step."""
+    n_step: int = 1
+    """Decisions of a car that one stored transition spans (n-step returns, bootstrapped
+    from the n-th next decision; see ``baselines.dqn.smdp``)."""
     epsilon_start: float = 1.0
     """Initial chance that a deciding car explores (see ``guide``)."""
     epsilon_end: float = 0.05
@@ -310,7 +314,7 @@ class Run:
         self.q_target = [copy.deepcopy(q) for q in self.q]
         self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in self.q]
-        self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma)
+        self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma, hp.n_step)
         self.returns = np.zeros(hp.num_envs)  # running team return per building copy
         self.step = 0  # building steps so far
         self.episodes = 0
