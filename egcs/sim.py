@@ -803,7 +803,6 @@ class CarView(NamedTuple):
 
     index: int
     floor: int  # at rest: its floor; moving: the floor of its latest decision point
-    position: float  # fractional floor
     phase: Phase
     motion: Direction
     direction: Direction
@@ -838,20 +837,23 @@ class BuildingView:
         return self._sim.time
 
     def car(self, index: int) -> CarView:
-        sim, car = self._sim, self._sim.cars[index]
+        car = self._sim.cars[index]
         return CarView(
-            index=index,
-            floor=car.floor,
-            position=sim.position(index),
-            phase=car.phase,
-            motion=car.motion,
-            direction=car.direction,
-            deciding=car.deciding,
-            persons=len(car.riders),
-            load_kg=car.load_kg,
-            calls=tuple(compress(range(len(car.calls)), car.calls)),
-            busy_until_s=car.busy_until_s,
+            index,
+            car.floor,
+            car.phase,
+            car.motion,
+            car.direction,
+            car.deciding,
+            len(car.riders),
+            car.load_kg,
+            tuple(compress(range(len(car.calls)), car.calls)),
+            car.busy_until_s,
         )
+
+    def position(self, index: int) -> float:
+        """Car ``index``'s position as a fractional floor (1..F)."""
+        return self._sim.position(index)
 
     def cars(self) -> list[CarView]:
         return [self.car(i) for i in range(self.n_cars)]

@@ -19,7 +19,7 @@ def car_view(building, floor: int, phase=Phase.STOPPED, direction=NONE, **state)
     """Car 0 of ``building`` as a dispatcher would see it, empty unless told otherwise."""
     fields = {"motion": NONE, "direction": direction, "deciding": False} | state
     fields.setdefault("busy_until_s", building.time)
-    return CarView(0, floor, float(floor), phase, persons=0, load_kg=0.0, calls=(), **fields)
+    return CarView(0, floor, phase, persons=0, load_kg=0.0, calls=(), **fields)
 
 
 def test_route_serves_ahead_then_sweeps_back():
