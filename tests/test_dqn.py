@@ -27,7 +27,7 @@ def constant_network(values: list[float], obs_size: int = 3) -> QNetwork:
     return net
 
 
-def batch(discount: float, mask: list[bool], next_action: int = -1) -> dict[str, torch.Tensor]:
+def batch(discount: float, mask: list[bool]) -> dict[str, torch.Tensor]:
     return {
         "obs": torch.zeros(1, 3),
         "mask": torch.tensor([mask]),
@@ -37,7 +37,6 @@ def batch(discount: float, mask: list[bool], next_action: int = -1) -> dict[str,
         "discount": torch.tensor([discount]),
         "next_obs": torch.zeros(1, 3),
         "next_mask": torch.tensor([mask]),
-        "next_action": torch.tensor([next_action]),
     }
 
 
@@ -52,8 +51,6 @@ def test_td_target_masked_double_dqn_by_hand():
     assert float(td_targets(online, target, batch(0.0, legal))) == 1.0
     # all legal: the online net's argmax (4) picks the target's 50
     assert float(td_targets(online, target, batch(0.5, [True] * 5))) == pytest.approx(26.0)
-    # the guide's next action, where given, replaces the argmax: Q of the guide's policy
-    assert float(td_targets(online, target, batch(0.5, legal, 0))) == pytest.approx(6.0)
 
 
 def test_margin_loss_by_hand():
@@ -140,10 +137,11 @@ def test_n_step_transitions_join_consecutive_decisions_of_a_car():
     m = np.ones((1, 5), dtype=bool)
     no, yes = np.zeros(1, bool), np.ones(1, bool)
 
-    def step(reward, dt, terminated=no, truncated=no, final=None, guide=2):
+    def step(reward, dt, terminated=no, truncated=no, final=None):
         obs = np.array([[100.0 + reward]])
-        args = terminated, truncated, yes, obs, m, final or {}, np.array([guide])
-        return builder.step(np.array([reward]), np.array([dt]), *args)
+        return builder.step(
+            np.array([reward]), np.array([dt]), terminated, truncated, yes, obs, m, final or {}
+        )
 
     builder.start(0, np.array([0.0]), m[0], action=1)
     assert step(-1.0, 2.0) == []  # one decision: the chain waits for a second
@@ -152,23 +150,19 @@ def test_n_step_transitions_join_consecutive_decisions_of_a_car():
     assert (t.obs.tolist(), t.action, t.guided, t.dt) == ([0.0], 1, False, 5.0)
     assert t.reward == pytest.approx(-1.0 + g**2 * -2.0)
     assert t.discount == pytest.approx(g**5) and t.next_obs.tolist() == [98.0]
-    assert t.next_action == 2  # the guide's action at the second next decision
     # a termination closes both chains still open: two decisions, then one
     builder.start(0, np.array([2.0]), m[0], action=3)
     two, one = step(-4.0, 1.0, terminated=yes, final={0: (np.array([9.0]), m[0])})
     assert (two.action, two.guided, two.dt, two.discount) == (2, True, 4.0, 0.0)
     assert two.reward == pytest.approx(-2.0 + g**3 * -4.0) and two.next_obs.tolist() == [9.0]
     assert (one.action, one.reward, one.dt, one.discount) == (3, -4.0, 1.0, 0.0)
-    assert two.next_action == one.next_action == -1  # no guide action at the end
     # a truncation that finds the car busy drops its open transition, not the chain before
     builder.start(0, np.array([3.0]), m[0], action=4)
-    m[0, 3] = False  # the guide's next action is not allowed there: none is kept
-    assert step(-1.0, 2.0, guide=3) == []
+    assert step(-1.0, 2.0) == []
     builder.start(0, np.array([4.0]), m[0], action=1)
     busy = np.array([True, False, False, False, False])
     (t,) = step(-3.0, 1.0, truncated=yes, final={0: (np.array([8.0]), busy)})
     assert (t.action, t.reward, t.discount, t.next_obs.tolist()) == (4, -1.0, g**2, [99.0])
-    assert t.next_action == -1
     assert builder.open == [None] and builder.chains == [[]]
 
 

@@ -49,13 +49,10 @@ def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 
 
 def td_targets(q: QNetwork, q_target: QNetwork, batch: dict[str, torch.Tensor]) -> torch.Tensor:
-    """``R + γ^dt · Q_target(s', a')``: ``a'`` the guide's next action where the batch
-    has one (``next_action`` ≥ 0: the guide's own Q), else ``argmax_{legal a'} Q(s', a')``
-    (double DQN); ``discount`` is 0 after a termination, so those targets are ``R`` alone."""
+    """``R + γ^dt · Q_target(s', argmax_{legal a'} Q(s', a'))``; ``discount`` is 0 after
+    a termination, so those targets are ``R`` alone."""
     with torch.no_grad():
         best = masked_argmax(q(batch["next_obs"]), batch["next_mask"])
-        given = batch["next_action"]
-        best = torch.where(given >= 0, given, best)
         value = q_target(batch["next_obs"]).gather(1, best[:, None]).squeeze(1)
         return batch["reward"] + batch["discount"] * value
 

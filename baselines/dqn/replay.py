@@ -6,19 +6,6 @@ import numpy as np
 
 from baselines.dqn.smdp import Transition
 
-#: What a sampled batch holds, one array per field.
-FIELDS = (
-    "obs",
-    "mask",
-    "action",
-    "guided",
-    "reward",
-    "discount",
-    "next_obs",
-    "next_mask",
-    "next_action",
-)
-
 
 class ReplayBuffer:
     """``capacity`` transitions of ``obs_size`` float32 observations and their masks."""
@@ -29,7 +16,6 @@ class ReplayBuffer:
         self.mask = np.zeros((capacity, n_actions), dtype=bool)
         self.next_obs = np.zeros((capacity, obs_size), dtype=np.float32)
         self.next_mask = np.zeros((capacity, n_actions), dtype=bool)
-        self.next_action = np.full(capacity, -1, dtype=np.int64)
         self.action = np.zeros(capacity, dtype=np.int64)
         self.guided = np.zeros(capacity, dtype=bool)
         self.reward = np.zeros(capacity, dtype=np.float32)
@@ -47,10 +33,10 @@ class ReplayBuffer:
         )
         self.reward[i], self.discount[i] = t.reward, t.discount
         self.next_obs[i], self.next_mask[i] = t.next_obs, t.next_mask
-        self.next_action[i] = t.next_action
         self.cursor = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
         idx = rng.integers(0, self.size, batch_size)
-        return {key: getattr(self, key)[idx] for key in FIELDS}
+        keys = ("obs", "mask", "action", "guided", "reward", "discount", "next_obs", "next_mask")
+        return {key: getattr(self, key)[idx] for key in keys}

@@ -40,7 +40,6 @@ class Transition:
     discount: float  # γ^dt, or 0 after a termination
     next_obs: np.ndarray
     next_mask: np.ndarray
-    next_action: int = -1  # the guide's action at ``next_obs`` if known and allowed, else -1
 
 
 class TransitionBuilder:
@@ -71,15 +70,13 @@ class TransitionBuilder:
         next_obs: np.ndarray,
         next_masks: np.ndarray,
         final_obs: dict[int, tuple[np.ndarray, np.ndarray]],
-        next_guide: np.ndarray | None = None,
     ) -> list[Transition]:
         """Fold one step into the open transitions; return those that closed.
 
         ``next_obs``/``next_masks`` are what the step returned (after an automatic reset,
         the new episode's first observation); ``final_obs[index]`` holds the last
         observation and mask of a sub-env whose episode just ended (a car at a decision
-        point there has an action besides IDLE in its mask). ``next_guide[index]``, if
-        given, is the guide's action at ``next_obs`` (kept where ``next_masks`` allows it).
+        point there has an action besides IDLE in its mask).
         """
         closed = []
         for i, pending in enumerate(self.open):
@@ -94,31 +91,18 @@ class TransitionBuilder:
                 pending[1], pending[2] = reward, elapsed
                 continue
             self.open[i] = None
-            a2 = -1
             if terminated[i]:
                 discount, s2, m2 = 0.0, *final_obs[i]
             elif truncated[i]:
                 discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
             else:
                 discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
-                if next_guide is not None and m2[next_guide[i]]:
-                    a2 = int(next_guide[i])
             chain = self.chains[i]
             if not (truncated[i] and not terminated[i] and not m2[1:].any()):
                 # (else busy, or a dispatcher with nobody registering, at the cut: dropped)
                 obs, mask, action, guided = begun
                 one = Transition(
-                    i,
-                    obs,
-                    mask,
-                    action,
-                    guided,
-                    reward,
-                    elapsed,
-                    discount,
-                    s2.copy(),
-                    m2.copy(),
-                    a2,
+                    i, obs, mask, action, guided, reward, elapsed, discount, s2.copy(), m2.copy()
                 )
                 chain.append(one)
             if ended:
@@ -146,5 +130,4 @@ class TransitionBuilder:
             discount=discount,
             next_obs=last.next_obs,
             next_mask=last.next_mask,
-            next_action=last.next_action,
         )

@@ -124,13 +124,6 @@ class DQNConfig:
     """Vector steps between gradient steps."""
     tau: float = 0.005
     """Polyak rate of the target network, per gradient step."""
-    target: str = "greedy"
-    """What a target bootstraps on at the next decision: ``greedy``, the best allowed
-    action (double DQN: Q of the best policy); ``guide``, the guide's own action there
-    (Q of the guide's policy, so the greedy policy is one step of policy improvement over
-    the guide; a next state where the guide's action is unknown or not allowed, such as
-    the final one, falls back to ``greedy``). With ``guide`` the guide is consulted at
-    every step."""
     n_step: int = 1
     """Decisions of a car that one stored transition spans (n-step returns, bootstrapped
     from the n-th next decision; see ``baselines.dqn.smdp``)."""
@@ -204,10 +197,6 @@ class DQNConfig:
         if self.cars and self.cars not in REFERENCE_POLICIES:
             heuristics = ", ".join(REFERENCE_POLICIES)
             raise fail("--hp cars", f"must be a heuristic: {heuristics}", self.cars)
-        if self.target not in ("greedy", "guide"):
-            raise fail("--hp target", "must be greedy or guide", self.target)
-        if self.target == "guide" and not self.guide:
-            raise fail("--hp target", "guide needs a guide (--hp guide=eta)", self.target)
         if self.idle_only_when_quiet and self.observation != "group" and not self.cars:
             raise fail(
                 "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
@@ -322,8 +311,6 @@ class Run:
             layout = self.buildings[0].observe.layout
             self.parking = QuietParking(layout, config.building.floors)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
-        #: building copy -> its guide's actions in the current state, asked once per state
-        self.guided: dict[int, dict[str, int]] = {}
         self.q_target = [copy.deepcopy(q) for q in self.q]
         self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in self.q]
@@ -357,7 +344,7 @@ class Run:
         IDLE) for the rest."""
         x, deciding, masks = self.obs["observation"], self.deciding, self.mask
         actions = np.zeros(len(x), dtype=np.int64)
-        guided = self.guided  # building copy -> its guide's actions now
+        guided: dict[int, dict[str, int]] = {}  # building copy -> its guide's actions
         for k, q in enumerate(self.q):
             rows = [j for j in np.flatnonzero(deciding) if self.net_of(j) == k]
             if not rows:
@@ -396,11 +383,6 @@ class Run:
             final[j] = (x, self.masks(x[None], last["action_mask"][None])[0])
         self.deciding = np.array([info["deciding"] for info in infos], dtype=bool)
         self.mask = self.masks(obs["observation"], obs["action_mask"])
-        ended = (terms | truncs).reshape(self.hp.num_envs, self.n_learned).all(axis=1)
-        self.guided = {}
-        if self.guides:
-            for b in np.flatnonzero(ended):
-                self.guides[b].reset()
         closed = self.builder.step(
             np.array([info["discounted_reward"] for info in infos]),
             np.array([info["dt"] for info in infos]),
@@ -410,29 +392,20 @@ class Run:
             obs["observation"],
             self.mask,
             final,
-            self.next_guide() if self.hp.target == "guide" else None,
         )
         for t in closed:
             self.buffers[self.net_of(t.index)].add(t)
         per_building = rewards.reshape(self.hp.num_envs, self.n_learned)[:, 0]
         self.returns += per_building
+        ended = (terms | truncs).reshape(self.hp.num_envs, self.n_learned).all(axis=1)
         for b in np.flatnonzero(ended):
             self.last["return"] = float(self.returns[b])
             self.returns[b] = 0.0
             self.episodes += 1
+            if self.guides:
+                self.guides[b].reset()
         self.obs, self.infos = obs, infos
         self.step += self.hp.num_envs
-
-    def next_guide(self) -> np.ndarray:
-        """The guide's action for every deciding sub-env in the state the step reached (-1
-        for the others); kept in :attr:`guided` for :meth:`act`."""
-        out = np.full(len(self.deciding), -1, dtype=np.int64)
-        for j in np.flatnonzero(self.deciding):
-            b, agent = divmod(j, self.n_learned)
-            if b not in self.guided:
-                self.guided[b] = self.guides[b].act({}, {})
-            out[j] = self.guided[b][self.learned[agent]]
-        return out
 
     def learn(self) -> None:
         hp = self.hp
