@@ -10,10 +10,13 @@ from egcs.config import Config, fail, load_config
 from egcs.observations import OBSERVATIONS, DispatcherObservation
 
 
-def check_car_agents(config: Config, where: str) -> None:
-    """A learner of the cars alone: refuse a building whose passengers wait for a
-    ``dispatcher`` agent (destination control with ``env.assigner: agent``)."""
-    if config.dispatcher_agent:
+def check_agents(config: Config, where: str, dispatcher: bool) -> None:
+    """A learned ``dispatcher`` needs a building whose passengers wait for that agent
+    (destination control with ``env.assigner: agent``); a learner of the cars alone, a
+    building that does not."""
+    if dispatcher:
+        config.require_dispatcher_agent(where)
+    elif config.dispatcher_agent:
         what = f"{where} learns the cars only: give the building an assigner, etd or nearest"
         raise fail("env.assigner", what, "agent")
 
@@ -28,9 +31,9 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     that agent, or with another number of cars or dispatcher observation."""
     dispatcher_only = bool(payload.get("cars"))  # a DQN dispatcher beside heuristic cars
     if dispatcher_only:
-        config.require_dispatcher_agent(f"{where}, a learned dispatcher,")
+        check_agents(config, f"{where}, a learned dispatcher,", dispatcher=True)
     elif DISPATCHER not in payload.get("modules", ()):
-        check_car_agents(config, where)
+        check_agents(config, where, dispatcher=False)
     trained = load_config(payload["config"])
     if trained.building.hall_calls != config.building.hall_calls:
         mine, theirs = trained.building.hall_calls, config.building.hall_calls

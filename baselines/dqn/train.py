@@ -41,7 +41,7 @@ from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
-from baselines.fit import check_car_agents
+from baselines.fit import check_agents
 from baselines.policy import (
     HELD_OUT_SEEDS,
     REFERENCE_POLICIES,
@@ -523,10 +523,8 @@ def train(
 ) -> Run:
     """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``."""
     hp.check()
-    if not hp.cars:
-        check_car_agents(config, "egcs train")
-    else:
-        config.require_dispatcher_agent("learning the dispatcher (--hp cars)")
+    where = "learning the dispatcher (--hp cars)" if hp.cars else "egcs train"
+    check_agents(config, where, dispatcher=bool(hp.cars))
     try:
         import matplotlib  # noqa: F401 - the learning curve needs it at every checkpoint
     except ModuleNotFoundError:
