@@ -1,11 +1,12 @@
 """How often a dispatcher decides as another would, in the states it reaches itself.
 
-Plays each day with ``--policy``; at every decision of every car it also asks
-``--reference`` what it would do in the same state (the reference only answers, it never
-acts, and both see the same masks), and prints the share of decisions where they differ,
-by the car's state, and the commonest disagreements (reference's action -> policy's).
-A learned dispatcher that is a near-copy of a heuristic shows up here as a handful of
-disagreements a day.
+Plays each day with ``--policy``; at every decision of every car where the env's mask
+allows more than one action it also asks ``--reference`` what it would do in the same
+state (the reference only answers, it never acts), and prints the share of those choices
+where they differ, by the car's state, and the commonest disagreements (reference's
+action -> policy's). Both get the env's masks; a learned policy may narrow its own (the
+DQN's parking rule). A learned dispatcher that is a near copy of a heuristic shows up
+here as a handful of disagreements a day.
 
     python benchmarks/agreement.py --config paper --policy dqn:paper --reference collective
 """
@@ -26,7 +27,8 @@ def agreement(config: str, policy: str, reference: str, seeds: list[int]) -> Non
     for name in (policy, reference):
         check_policy_name(name)
     cfg = config_for(policy, egcs.load_config(config))
-    states: Counter[str] = Counter()
+    decisions = 0
+    states: Counter[str] = Counter()  # decisions with a choice, by the car's state
     differ: Counter[str] = Counter()
     pairs: Counter[tuple[str, str, str]] = Counter()
     for seed in seeds:
@@ -41,6 +43,9 @@ def agreement(config: str, policy: str, reference: str, seeds: list[int]) -> Non
             for i, agent in enumerate(env.unwrapped.cars):
                 if not building.deciding(i):
                     continue
+                decisions += 1
+                if obs[agent]["action_mask"].sum() < 2:
+                    continue  # no choice: nobody could decide otherwise
                 car = building.car(i)
                 state = f"{'moving' if car.phase == Phase.MOVING else 'at rest'}, "
                 state += "loaded" if car.persons else "empty"
@@ -51,8 +56,9 @@ def agreement(config: str, policy: str, reference: str, seeds: list[int]) -> Non
             obs, _, _, _, infos = env.step(chosen)
     total, apart = sum(states.values()), sum(differ.values())
     print(f"{config}, seeds {seeds[0]}..{seeds[-1]}: {policy} against {reference}")
-    print(f"{apart} of {total} decisions differ ({100 * apart / max(1, total):.2f} %)")
-    print(f"{'car':<16} {'decisions':>9} {'differ':>7}")
+    print(f"{decisions} decisions, {total} with a choice of actions in the env's mask")
+    print(f"{apart} of those {total} differ ({100 * apart / max(1, total):.2f} %)")
+    print(f"{'car':<16} {'choices':>9} {'differ':>7}")
     for state, n in sorted(states.items()):
         print(f"{state:<16} {n:>9} {differ[state]:>7}")
     print(f"commonest ({reference} -> {policy}):")

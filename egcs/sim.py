@@ -851,10 +851,6 @@ class BuildingView:
             car.busy_until_s,
         )
 
-    def position(self, index: int) -> float:
-        """Car ``index``'s position as a fractional floor (1..F)."""
-        return self._sim.position(index)
-
     def cars(self) -> list[CarView]:
         return [self.car(i) for i in range(self.n_cars)]
 

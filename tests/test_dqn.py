@@ -164,6 +164,12 @@ def test_n_step_transitions_join_consecutive_decisions_of_a_car():
     (t,) = step(-3.0, 1.0, truncated=yes, final={0: (np.array([8.0]), busy)})
     assert (t.action, t.reward, t.discount, t.next_obs.tolist()) == (4, -1.0, g**2, [99.0])
     assert builder.open == [None] and builder.chains == [[]]
+    # a chain whose car has no open transition at the end is flushed all the same
+    builder.start(0, np.array([5.0]), m[0], action=3)
+    assert step(-1.0, 1.0) == []  # and the car is not started again
+    (t,) = step(-5.0, 1.0, truncated=yes, final={0: (np.array([7.0]), m[0])})
+    assert (t.action, t.reward, t.next_obs.tolist()) == (3, -1.0, [99.0])
+    assert builder.chains == [[]]
 
 
 SMALL = [

@@ -80,13 +80,15 @@ class TransitionBuilder:
         """
         closed = []
         for i, pending in enumerate(self.open):
+            ended = bool(terminated[i] or truncated[i])
             if pending is None:
+                if ended:  # a chain never outlives its episode
+                    closed += self._flush(i)
                 continue
             begun, reward, elapsed = pending
             reward, elapsed = fold_discounted(
                 reward, elapsed, float(rewards[i]), float(dts[i]), self.gamma
             )
-            ended = bool(terminated[i] or truncated[i])
             if not (ended or deciding[i]):
                 pending[1], pending[2] = reward, elapsed
                 continue
@@ -106,12 +108,19 @@ class TransitionBuilder:
                 )
                 chain.append(one)
             if ended:
-                closed += [self._join(chain[k:]) for k in range(len(chain))]
-                chain.clear()
+                closed += self._flush(i)
             elif len(chain) == self.n_step:
                 closed.append(self._join(chain))
                 del chain[0]
         return closed
+
+    def _flush(self, index: int) -> list[Transition]:
+        """At the episode's end: every transition still in sub-env ``index``'s chain, each
+        joined with those after it."""
+        chain = self.chains[index]
+        out = [self._join(chain[k:]) for k in range(len(chain))]
+        chain.clear()
+        return out
 
     def _join(self, chain: list[Transition]) -> Transition:
         """Consecutive transitions of one car as one: their rewards discounted from the
