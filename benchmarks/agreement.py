@@ -17,52 +17,64 @@ import argparse
 from collections import Counter
 
 import egcs
-from baselines import make_policy
+from baselines import make_policy, run_episode
 from baselines.evaluate import parse_seeds
 from baselines.policy import check_policy_name, config_for
 from egcs.sim import Action, Phase
+
+
+class Compared:
+    """Plays ``player`` and, at every decision with a choice, notes what ``other`` would
+    have done: a policy for ``run_episode``."""
+
+    def __init__(self, env, player, other) -> None:
+        self.env = env.unwrapped
+        self.player, self.other = player, other
+        self.decisions = 0
+        self.states: Counter[str] = Counter()  # decisions with a choice, by the car's state
+        self.differ: Counter[str] = Counter()
+        self.pairs: Counter[tuple[str, str, str]] = Counter()
+
+    def reset(self, seed: int | None = None) -> None:
+        self.player.reset(seed)
+        self.other.reset(seed)
+
+    def act(self, obs: dict, infos: dict) -> dict[str, int]:
+        chosen, answer = self.player.act(obs, infos), self.other.act(obs, infos)
+        building = self.env.building  # the day's, made at reset
+        for i, agent in enumerate(self.env.cars):
+            if not building.deciding(i):
+                continue
+            self.decisions += 1
+            if obs[agent]["action_mask"].sum() < 2:
+                continue  # no choice: nobody could decide otherwise
+            moving = building.car(i).phase == Phase.MOVING
+            state = f"{'moving' if moving else 'at rest'}, "
+            state += "loaded" if building.persons(i) else "empty"
+            self.states[state] += 1
+            if chosen[agent] != answer[agent]:
+                self.differ[state] += 1
+                self.pairs[state, Action(answer[agent]).name, Action(chosen[agent]).name] += 1
+        return chosen
 
 
 def agreement(config: str, policy: str, reference: str, seeds: list[int]) -> None:
     for name in (policy, reference):
         check_policy_name(name)
     cfg = config_for(policy, egcs.load_config(config))
-    decisions = 0
-    states: Counter[str] = Counter()  # decisions with a choice, by the car's state
-    differ: Counter[str] = Counter()
-    pairs: Counter[tuple[str, str, str]] = Counter()
+    env = egcs.parallel_env(cfg)
+    seen = Compared(env, make_policy(policy, env, seeds[0]), make_policy(reference, env, seeds[0]))
     for seed in seeds:
-        env = egcs.parallel_env(cfg)
-        player, other = make_policy(policy, env, seed), make_policy(reference, env, seed)
-        obs, infos = env.reset(seed=seed)
-        player.reset(seed)
-        other.reset(seed)
-        building = env.unwrapped.building
-        while env.agents:
-            chosen, answer = player.act(obs, infos), other.act(obs, infos)
-            for i, agent in enumerate(env.unwrapped.cars):
-                if not building.deciding(i):
-                    continue
-                decisions += 1
-                if obs[agent]["action_mask"].sum() < 2:
-                    continue  # no choice: nobody could decide otherwise
-                car = building.car(i)
-                state = f"{'moving' if car.phase == Phase.MOVING else 'at rest'}, "
-                state += "loaded" if car.persons else "empty"
-                states[state] += 1
-                if chosen[agent] != answer[agent]:
-                    differ[state] += 1
-                    pairs[state, Action(answer[agent]).name, Action(chosen[agent]).name] += 1
-            obs, _, _, _, infos = env.step(chosen)
-    total, apart = sum(states.values()), sum(differ.values())
+        run_episode(env, seen, seed)
+    total, apart = sum(seen.states.values()), sum(seen.differ.values())
     print(f"{config}, seeds {seeds[0]}..{seeds[-1]}: {policy} against {reference}")
-    print(f"{decisions} decisions, {total} with a choice of actions in the env's mask")
+    print(f"{seen.decisions} decisions, {total} with a choice of actions in the env's mask")
     print(f"{apart} of those {total} differ ({100 * apart / max(1, total):.2f} %)")
     print(f"{'car':<16} {'choices':>9} {'differ':>7}")
-    for state, n in sorted(states.items()):
-        print(f"{state:<16} {n:>9} {differ[state]:>7}")
+    for state, n in sorted(seen.states.items()):
+        print(f"{state:<16} {n:>9} {seen.differ[state]:>7}")
     print(f"commonest ({reference} -> {policy}):")
-    for (state, theirs, mine), n in pairs.most_common(8):
+    for (state, theirs, mine), n in seen.pairs.most_common(8):
         print(f"{n:>7}  {state}: {theirs} -> {mine}")
 
 

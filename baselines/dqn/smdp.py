@@ -78,49 +78,49 @@ class TransitionBuilder:
         observation and mask of a sub-env whose episode just ended (a car at a decision
         point there has an action besides IDLE in its mask).
         """
-        closed = []
         for i, pending in enumerate(self.open):
-            ended = bool(terminated[i] or truncated[i])
             if pending is None:
-                if ended:  # a chain never outlives its episode
-                    closed += self._flush(i)
                 continue
             begun, reward, elapsed = pending
             reward, elapsed = fold_discounted(
                 reward, elapsed, float(rewards[i]), float(dts[i]), self.gamma
             )
-            if not (ended or deciding[i]):
-                pending[1], pending[2] = reward, elapsed
-                continue
-            self.open[i] = None
-            if terminated[i]:
-                discount, s2, m2 = 0.0, *final_obs[i]
-            elif truncated[i]:
-                discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
-            else:
-                discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
-            chain = self.chains[i]
-            if not (truncated[i] and not terminated[i] and not m2[1:].any()):
-                # (else busy, or a dispatcher with nobody registering, at the cut: dropped)
+            if terminated[i] or truncated[i] or deciding[i]:
+                self.open[i] = None
+                if terminated[i]:
+                    discount, s2, m2 = 0.0, *final_obs[i]
+                elif truncated[i]:
+                    discount, s2, m2 = self.gamma**elapsed, *final_obs[i]
+                    if not m2[1:].any():
+                        continue  # busy (a dispatcher: nobody registering) at the cut
+                else:
+                    discount, s2, m2 = self.gamma**elapsed, next_obs[i], next_masks[i]
                 obs, mask, action, guided = begun
-                one = Transition(
-                    i, obs, mask, action, guided, reward, elapsed, discount, s2.copy(), m2.copy()
+                self.chains[i].append(
+                    Transition(
+                        i,
+                        obs,
+                        mask,
+                        action,
+                        guided,
+                        reward,
+                        elapsed,
+                        discount,
+                        s2.copy(),
+                        m2.copy(),
+                    )
                 )
-                chain.append(one)
-            if ended:
-                closed += self._flush(i)
+            else:
+                pending[1], pending[2] = reward, elapsed
+        closed = []
+        for i, chain in enumerate(self.chains):
+            if terminated[i] or truncated[i]:  # no chain outlives its episode
+                closed += [self._join(chain[k:]) for k in range(len(chain))]
+                chain.clear()
             elif len(chain) == self.n_step:
                 closed.append(self._join(chain))
                 del chain[0]
         return closed
-
-    def _flush(self, index: int) -> list[Transition]:
-        """At the episode's end: every transition still in sub-env ``index``'s chain, each
-        joined with those after it."""
-        chain = self.chains[index]
-        out = [self._join(chain[k:]) for k in range(len(chain))]
-        chain.clear()
-        return out
 
     def _join(self, chain: list[Transition]) -> Transition:
         """Consecutive transitions of one car as one: their rewards discounted from the
