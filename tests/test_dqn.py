@@ -221,6 +221,27 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):
         assert torch.equal(a, b)
 
 
+def learner_tensors(path):
+    """Every tensor of the learner in a run's ``state.pt``: networks, targets, Adam's moments."""
+    learner = torch.load(path / "state.pt", weights_only=False)["run"].learner
+    nets = [*learner.q, *learner.q_target]
+    tensors = [p for net in nets for p in net.state_dict().values()]
+    for optimizer in learner.optimizers:
+        tensors += [v for state in optimizer.state.values() for v in state.values()]
+    return tensors
+
+
+@pytest.mark.parametrize("algo", ["shared", "independent"])
+def test_the_learner_process_trains_the_same_networks_as_one_process(tmp_path, algo):
+    runs = {overlap: tmp_path / str(overlap) for overlap in ("true", "false")}
+    for overlap, out in runs.items():
+        assert train(out, algo, 400, "--hp", f"overlap={overlap}") == 0
+    together, apart = (learner_tensors(out) for out in runs.values())
+    assert len(together) == len(apart) > 4 * (1 if algo == "shared" else 2)
+    for a, b in zip(together, apart, strict=True):
+        assert torch.equal(a, b)
+
+
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path):
     out = tmp_path / "run"
     assert train(out, "shared", 200) == 0

@@ -37,6 +37,10 @@ class ReplayBuffer:
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        idx = rng.integers(0, self.size, batch_size)
+        """``batch_size`` stored transitions drawn uniformly with replacement."""
+        return self.rows(rng.integers(0, self.size, batch_size))
+
+    def rows(self, idx: np.ndarray) -> dict[str, np.ndarray]:
+        """The transitions in rows ``idx``, by field."""
         keys = ("obs", "mask", "action", "guided", "reward", "discount", "next_obs", "next_mask")
         return {key: getattr(self, key)[idx] for key in keys}

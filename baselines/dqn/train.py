@@ -14,11 +14,12 @@ each of its steps is one registration.
 
 from __future__ import annotations
 
-import copy
+import contextlib
 import csv
 import dataclasses
 import difflib
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,7 +37,8 @@ from baselines.dqn.checkpoint import (
     save_atomic,
     versions,
 )
-from baselines.dqn.network import QNetwork, masked_argmax, soft_update, td_update
+from baselines.dqn.learner import Learner, LearnerProcess
+from baselines.dqn.network import QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
@@ -179,7 +181,11 @@ class DQNConfig:
     tensorboard: bool = False
     """Also log to TensorBoard (``out/tensorboard``); needs the ``tensorboard`` package."""
     torch_threads: int = 1
-    """CPU threads for torch (1 keeps runs reproducible and leaves a core to the env)."""
+    """CPU threads for torch in each process (1 keeps runs reproducible)."""
+    overlap: bool = True
+    """Do the gradient steps in a process of their own while the cars act and the
+    buildings step, so that the two share the CPU's cores (``baselines.dqn.learner``).
+    The networks are the same to the bit either way; False keeps one process."""
 
     def check(self) -> None:
         if self.algo not in ("shared", "independent"):
@@ -301,9 +307,11 @@ class Run:
         n_actions = self.vec.action_space.n
         self.deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
         n_nets = 1 if hp.algo == "shared" else self.n_learned
-        self.q = [
+        networks = [
             QNetwork(space.low, space.high, n_actions, hp.hidden, hp.dueling) for _ in range(n_nets)
         ]
+        self.learner = Learner(networks, hp.learning_rate, hp.max_grad_norm, hp.tau, hp.margin)
+        self.remote: LearnerProcess | None = None  # the learner's process, while training
         guide = EtdDispatcher if hp.cars else lambda env: make_policy(hp.guide, env, hp.seed)
         self.guides = [guide(env.unwrapped) for env in self.buildings if hp.guide]
         self.parking = None
@@ -311,9 +319,7 @@ class Run:
             layout = self.buildings[0].observe.layout
             self.parking = QuietParking(layout, config.building.floors)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
-        self.q_target = [copy.deepcopy(q) for q in self.q]
-        self.optimizers = [torch.optim.Adam(q.parameters(), lr=hp.learning_rate) for q in self.q]
-        self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in self.q]
+        self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in networks]
         self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma, hp.n_step)
         self.returns = np.zeros(hp.num_envs)  # running team return per building copy
         self.step = 0  # building steps so far
@@ -327,9 +333,19 @@ class Run:
         self.eval_wall_s = 0.0  # of which spent in held-out evaluations
         self.reference: dict[str, float] = {}  # heuristics on the held-out days
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What ``state.pt`` pickles: everything but the learner's process (``checkpoint``
+        syncs the learner first)."""
+        return {**self.__dict__, "remote": None}
+
+    @property
+    def networks(self) -> list[QNetwork]:
+        """The networks the cars act with: the learner's, as of its last finished step."""
+        return self.learner.actors if self.remote is None else self.remote.actors
+
     def net_of(self, sub_env: int) -> int:
         """Which network a sub-env (learned agent ``sub_env % n`` of a building copy) uses."""
-        return 0 if len(self.q) == 1 else sub_env % self.n_learned
+        return 0 if len(self.networks) == 1 else sub_env % self.n_learned
 
     # --- acting --------------------------------------------------------------------
 
@@ -345,7 +361,7 @@ class Run:
         x, deciding, masks = self.obs["observation"], self.deciding, self.mask
         actions = np.zeros(len(x), dtype=np.int64)
         guided: dict[int, dict[str, int]] = {}  # building copy -> its guide's actions
-        for k, q in enumerate(self.q):
+        for k, q in enumerate(self.networks):
             rows = [j for j in np.flatnonzero(deciding) if self.net_of(j) == k]
             if not rows:
                 continue
@@ -407,23 +423,42 @@ class Run:
         self.obs, self.infos = obs, infos
         self.step += self.hp.num_envs
 
-    def learn(self) -> None:
+    # --- learning ------------------------------------------------------------------
+
+    def start_learning(self) -> None:
+        """Start a gradient step for every network whose buffer holds ``learning_starts``
+        transitions, on a batch of those stored so far (done by ``finish_learning``, or
+        meanwhile by the learner's process)."""
         hp = self.hp
         margin_weight = hp.margin_weight if hp.margin else 0.0
         if hp.margin_decay_steps:
             margin_weight *= max(0.0, 1.0 - self.step / hp.margin_decay_steps)
-        for q, target, opt, buf in zip(
-            self.q, self.q_target, self.optimizers, self.buffers, strict=True
-        ):
-            if buf.size < hp.learning_starts:
-                continue
-            sample = buf.sample(hp.batch_size, self.rng)
-            batch = {k: torch.as_tensor(v) for k, v in sample.items()}
-            loss, mean_q = td_update(
-                q, target, opt, batch, hp.max_grad_norm, hp.margin, margin_weight
-            )
-            soft_update(target, q, hp.tau)
-            self.last["loss"], self.last["q"] = loss, mean_q
+        batches = {}
+        for k, buf in enumerate(self.buffers):
+            if buf.size >= hp.learning_starts:
+                sample = buf.sample(hp.batch_size, self.rng)
+                batches[k] = {key: torch.as_tensor(v) for key, v in sample.items()}
+        (self.remote or self.learner).start(batches, margin_weight)
+
+    def finish_learning(self) -> None:
+        result = (self.remote or self.learner).finish()
+        if result is not None:
+            self.last["loss"], self.last["q"] = result
+
+    @contextlib.contextmanager
+    def learner_process(self) -> Iterator[None]:
+        """Inside, with ``hp.overlap``, the gradient steps run in a process of their own."""
+        if not self.hp.overlap:
+            yield
+            return
+        rows = self.buffers[0].rows(np.zeros(self.hp.batch_size, dtype=np.int64))
+        like = {key: torch.as_tensor(v) for key, v in rows.items()}
+        self.remote = LearnerProcess(self.learner, like, self.hp.torch_threads)
+        try:
+            yield
+        finally:
+            self.remote.close()
+            self.remote = None
 
     # --- evaluation, logs, checkpoints ----------------------------------------------
 
@@ -452,7 +487,7 @@ class Run:
     def greedy_policy(self, env: Any) -> DQNPolicy:
         """The networks as they are now, greedy, on ``env`` (beside ``hp.cars``'s cars)."""
         cars = make_policy(self.hp.cars, env, self.hp.seed) if self.hp.cars else None
-        return DQNPolicy(env, self.q, self.parking, cars)
+        return DQNPolicy(env, self.networks, self.parking, cars)
 
     def model_payload(self) -> dict[str, Any]:
         hp = dataclasses.asdict(self.hp)
@@ -468,7 +503,7 @@ class Run:
             "layout": list(ElevatorEnv(self.config).observe.layout),
             "step": self.step,
             "versions": versions(),
-            "networks": [q.state_dict() for q in self.q],
+            "networks": [q.state_dict() for q in self.networks],
         }
 
     def checkpoint(self, out: Path, score: float) -> None:
@@ -477,6 +512,8 @@ class Run:
         if score <= self.best_score or not (out / MODEL).exists():
             self.best_score = score
             save_atomic(self.model_payload(), out / MODEL)
+        if self.remote is not None:
+            self.remote.sync()
         state = {
             "format": STATE_FORMAT,
             "run": self,
@@ -543,49 +580,52 @@ def train(
         bar = tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
     next_eval = (run.step // hp.eval_every + 1) * hp.eval_every
     started = time.perf_counter() - run.wall_s
-    while run.step < hp.steps:
-        eps = epsilon(hp, run.step)
-        run.env_step(run.act(eps))
-        vector_steps = run.step // hp.num_envs
-        if vector_steps % hp.train_every == 0:
-            run.learn()
-        if run.step >= next_eval or run.step >= hp.steps:
-            next_eval += hp.eval_every
-            eval_started = time.perf_counter()
-            score = run.evaluate()
-            run.eval_wall_s += time.perf_counter() - eval_started
-            run.wall_s = time.perf_counter() - started
-            run.log.append(
-                {
-                    "step": run.step,
-                    "episodes": run.episodes,
-                    "epsilon": round(eps, 4),
-                    "loss": run.last["loss"],
-                    "mean_q": run.last["q"],
-                    "last_return": run.last["return"],
-                    f"eval_{hp.eval_metric}": run.last_eval,
-                    "eval_delivered": run.last_delivered,
-                    "best": score <= run.best_score,
-                    "transitions": sum(b.size for b in run.buffers),
-                    "wall_s": round(run.wall_s, 1),
-                    "eval_wall_s": round(run.eval_wall_s, 1),
-                }
-            )
-            run.checkpoint(out, score)
-            if writer is not None:
-                for key, value in run.log[-1].items():
-                    if key != "step":
-                        writer.add_scalar(key, float(value), run.step)
-                writer.flush()
-        if bar is not None:
-            bar.update(hp.num_envs)
-            if vector_steps % 50 == 0:
-                bar.set_postfix(
-                    eps=f"{eps:.2f}",
-                    loss=f"{run.last['loss']:.3g}",
-                    ret=f"{run.last['return']:.4g}",
-                    eval=f"{run.last_eval:.1f}",
+    with run.learner_process():
+        while run.step < hp.steps:
+            eps = epsilon(hp, run.step)
+            vector_steps = run.step // hp.num_envs + 1
+            if vector_steps % hp.train_every == 0:
+                run.start_learning()
+            run.env_step(run.act(eps))
+            run.finish_learning()
+            if run.step >= next_eval or run.step >= hp.steps:
+                next_eval += hp.eval_every
+                eval_started = time.perf_counter()
+                score = run.evaluate()
+                run.eval_wall_s += time.perf_counter() - eval_started
+                run.wall_s = time.perf_counter() - started
+                run.log.append(
+                    {
+                        "step": run.step,
+                        "episodes": run.episodes,
+                        "epsilon": round(eps, 4),
+                        "loss": run.last["loss"],
+                        "mean_q": run.last["q"],
+                        "last_return": run.last["return"],
+                        f"eval_{hp.eval_metric}": run.last_eval,
+                        "eval_delivered": run.last_delivered,
+                        "best": score <= run.best_score,
+                        "transitions": sum(b.size for b in run.buffers),
+                        "wall_s": round(run.wall_s, 1),
+                        "eval_wall_s": round(run.eval_wall_s, 1),
+                    }
                 )
+                run.checkpoint(out, score)
+                if writer is not None:
+                    for key, value in run.log[-1].items():
+                        if key != "step":
+                            writer.add_scalar(key, float(value), run.step)
+                    writer.flush()
+            if bar is not None:
+                bar.update(hp.num_envs)
+                if vector_steps % 50 == 0:
+                    bar.set_postfix(
+                        eps=f"{eps:.2f}",
+                        loss=f"{run.last['loss']:.3g}",
+                        ret=f"{run.last['return']:.4g}",
+                        eval=f"{run.last_eval:.1f}",
+                    )
+
     if bar is not None:
         bar.close()
     if writer is not None:

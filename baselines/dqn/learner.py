@@ -1,0 +1,199 @@
+"""The learner: the Q-networks, their Polyak targets and Adam optimizers, and the gradient
+step on a sampled batch, run in the trainer's process or in a process of its own.
+
+A vector step of training starts a gradient step (``start``) on a batch sampled from the
+transitions stored so far, lets the cars act and the buildings step, and then finishes it
+(``finish``). ``Learner`` does the gradient step inside ``finish``; ``LearnerProcess``
+does it in a child process while the trainer acts and steps the buildings, so that
+learning and simulating share the two cores. Both see the same batches and act on the
+same weights (those from before the step), so they train the same networks to the bit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import sys
+import traceback
+import types
+from typing import Any
+
+import torch
+import torch.multiprocessing as mp
+
+from baselines.dqn.network import QNetwork, soft_update, td_update
+from egcs.config import fail
+
+#: A batch of transitions, as ``ReplayBuffer.sample`` keys them, as tensors.
+Batch = dict[str, torch.Tensor]
+
+
+class Learner:
+    """The networks (one shared, or one per car) and what trains them.
+
+    Arguments: ``networks`` the online Q-networks; ``learning_rate`` Adam's step size;
+    ``max_grad_norm`` the clipping norm; ``tau`` the Polyak rate per gradient step;
+    ``margin`` DQfD's margin (``baselines.dqn.network.margin_loss``)."""
+
+    def __init__(
+        self,
+        networks: list[QNetwork],
+        learning_rate: float,
+        max_grad_norm: float,
+        tau: float,
+        margin: float,
+    ) -> None:
+        self.q = networks
+        self.q_target = [copy.deepcopy(q) for q in networks]
+        self.optimizers = [
+            torch.optim.Adam(q.parameters(), lr=learning_rate, fused=True) for q in networks
+        ]
+        self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
+        self.pending: tuple[dict[int, Batch], float] | None = None
+
+    @property
+    def actors(self) -> list[QNetwork]:
+        """The networks to act with between ``start`` and ``finish``: the online ones,
+        which only ``finish`` changes."""
+        return self.q
+
+    def update(self, batches: dict[int, Batch], margin_weight: float) -> tuple[float, float]:
+        """One gradient step of network ``k`` on ``batches[k]`` for each key; returns the
+        last one's (loss, mean Q of the taken actions)."""
+        result = (float("nan"), float("nan"))
+        for k, batch in batches.items():
+            q, target = self.q[k], self.q_target[k]
+            result = td_update(
+                q, target, self.optimizers[k], batch, self.max_grad_norm, self.margin, margin_weight
+            )
+            soft_update(target, q, self.tau)
+        return result
+
+    def start(self, batches: dict[int, Batch], margin_weight: float) -> None:
+        """Take the batches of one gradient step (done by ``finish``)."""
+        self.pending = (batches, margin_weight)
+
+    def finish(self) -> tuple[float, float] | None:
+        """Do the started gradient step; its (loss, mean Q), or None if none was started."""
+        if self.pending is None:
+            return None
+        batches, margin_weight = self.pending
+        self.pending = None
+        return self.update(batches, margin_weight) if batches else None
+
+    def state(self) -> dict[str, list[dict[str, Any]]]:
+        """The targets' and optimizers' state (the online networks are the caller's)."""
+        return {
+            "q_target": [t.state_dict() for t in self.q_target],
+            "optimizers": [o.state_dict() for o in self.optimizers],
+        }
+
+    def load(self, state: dict[str, list[dict[str, Any]]]) -> None:
+        for target, saved in zip(self.q_target, state["q_target"], strict=True):
+            target.load_state_dict(saved)
+        for optimizer, saved in zip(self.optimizers, state["optimizers"], strict=True):
+            optimizer.load_state_dict(saved)
+
+
+class LearnerProcess:
+    """``learner``'s gradient steps in a child process (``spawn``), overlapped with acting
+    and stepping the buildings.
+
+    The online networks' weights live in shared memory: the child writes them, and
+    ``finish`` copies them into ``actors``, the trainer's own networks, so that acting never
+    reads weights being written. Batches travel through shared tensors shaped like
+    ``batch_like`` (one set per network), messages through a pipe. ``sync`` brings the
+    child's targets and optimizers back into ``learner`` (for checkpoints); ``close``
+    stops the child. ``threads``: torch's CPU threads in the child."""
+
+    def __init__(self, learner: Learner, batch_like: Batch, threads: int) -> None:
+        self.learner = learner
+        for q in learner.q:
+            q.share_memory()
+        self.actors = [copy.deepcopy(q) for q in learner.q]
+        self.batches = [
+            {key: torch.zeros_like(v).share_memory_() for key, v in batch_like.items()}
+            for _ in learner.q
+        ]
+        self.started = False
+        ctx = mp.get_context("spawn")
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(
+            target=serve, args=(learner, child, self.batches, threads), daemon=True
+        )
+        # The child imports this module, never the caller's script: a script that trains
+        # without an ``if __name__ == "__main__"`` guard would otherwise run again in it.
+        main = sys.modules["__main__"]
+        sys.modules["__main__"] = types.ModuleType("__main__")
+        try:
+            self.process.start()
+        finally:
+            sys.modules["__main__"] = main
+        child.close()
+
+    def start(self, batches: dict[int, Batch], margin_weight: float) -> None:
+        """Hand the child one gradient step per network in ``batches``; returns at once."""
+        if not batches:
+            return
+        for k, batch in batches.items():
+            for key, value in batch.items():
+                self.batches[k][key].copy_(value)
+        self.conn.send(("update", list(batches), margin_weight))
+        self.started = True
+
+    def finish(self) -> tuple[float, float] | None:
+        """Wait for the started gradient step; its (loss, mean Q), or None if none was
+        started. ``actors`` then hold the new weights."""
+        if not self.started:
+            return None
+        self.started = False
+        result = self.receive()
+        with torch.no_grad():
+            for actor, q in zip(self.actors, self.learner.q, strict=True):
+                for a, p in zip(actor.parameters(), q.parameters(), strict=True):
+                    a.copy_(p)
+        return result
+
+    def sync(self) -> None:
+        """Copy the child's targets and optimizers into ``learner`` (between steps)."""
+        self.conn.send(("state", None, None))
+        self.learner.load(self.receive())
+
+    def receive(self) -> Any:
+        try:
+            kind, payload = self.conn.recv()
+        except EOFError:
+            raise fail("egcs train", "the learner process died", self.process.exitcode) from None
+        if kind == "error":
+            raise RuntimeError(f"in the learner process:\n{payload}")
+        return payload
+
+    def close(self) -> None:
+        """Stop the child (it also stops by itself when the pipe closes)."""
+        with contextlib.suppress(OSError):  # the child may be gone already
+            self.conn.send(("stop", None, None))
+        self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.process.kill()
+        self.conn.close()
+
+
+def serve(learner: Learner, conn: Any, batches: list[Batch], threads: int) -> None:
+    """The child's loop: gradient steps and state on request, until told to stop."""
+    torch.set_num_threads(threads)
+    while True:
+        try:
+            kind, nets, margin_weight = conn.recv()
+        except EOFError:  # the trainer is gone
+            return
+        try:
+            if kind == "update":
+                reply: Any = learner.update({k: batches[k] for k in nets}, margin_weight)
+            elif kind == "state":
+                reply = learner.state()
+            else:
+                return
+        except Exception:  # noqa: BLE001 - reported to the trainer, which raises it
+            conn.send(("error", traceback.format_exc()))
+            return
+        conn.send(("ok", reply))
