@@ -13,8 +13,9 @@ inside each timed run):
   cars (events and decisions per passenger, observation size);
 - the ``eta`` dispatcher, whose cost grows with the lit calls times the cars: an
   ``office_4car`` day, and the 60-floor, 12-car morning peak (08:00-10:00);
-- ``egcs train`` building steps per second, and how its loop splits between acting,
-  stepping the buildings and learning.
+- ``egcs train`` building steps per second, with the gradient steps in a process of
+  their own (the default) and in the trainer's, and how a vector step splits between
+  sampling, acting, stepping the buildings and learning.
 
     python benchmarks/bench_sim.py [--runs 5] [--quick] [--only TEXT]
 """
@@ -22,6 +23,7 @@ inside each timed run):
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import platform
 import statistics
@@ -36,6 +38,7 @@ import numpy as np
 
 import egcs
 from baselines import make_policy, run_episode
+from baselines.dqn.train import PARTS, DQNConfig
 from baselines.naive import NaivePolicy
 from egcs.sim import BuildingView, Simulator
 from egcs.traffic import generate
@@ -104,47 +107,22 @@ def on_simulator(config: str, overrides: dict | None = None) -> Callable[[int], 
     return run
 
 
-def train_steps_per_s(config: str, steps: int) -> float:
-    """Building steps per wall second of ``egcs train``, start-up and held-out
-    evaluations excluded (read from the run's own clocks in its log)."""
+def train_run(config: str, steps: int, *hp: str) -> dict[str, float]:
+    """One ``egcs train`` run of ``steps`` building steps, read from its own clocks in
+    ``log.csv`` over its second half (learning has started by then; held-out evaluations
+    excluded): building steps per wall second, and ms per vector step in each part."""
     with tempfile.TemporaryDirectory() as out:
-        hp = ["--hp", f"eval_every={steps}"]
-        args = ["train", "--config", config, "--steps", str(steps), "--out", out, *hp]
+        hps = [arg for value in (f"eval_every={steps // 2}", *hp) for arg in ("--hp", value)]
+        args = ["train", "--config", config, "--steps", str(steps), "--out", out, *hps]
         subprocess.run([EGCS, *args], check=True, capture_output=True)
-        rows = Path(out, "log.csv").read_text().splitlines()
-        header, last = rows[0].split(","), rows[-1].split(",")
-        wall = float(last[header.index("wall_s")]) - float(last[header.index("eval_wall_s")])
-        return float(last[header.index("step")]) / wall
-
-
-def train_split_ms(config: str, steps: int) -> dict[str, float]:
-    """Milliseconds per vector step of ``egcs train``'s loop (default hyperparameters, one
-    torch thread) spent acting, stepping the buildings and learning, measured from the
-    first gradient step to ``steps`` building steps."""
-    import torch
-
-    from baselines.dqn.train import DQNConfig, Run, epsilon
-
-    hp = DQNConfig(steps=steps)
-    torch.set_num_threads(hp.torch_threads)
-    run = Run(egcs.load_config(config), hp)
-    spent = dict.fromkeys(("act", "step buildings", "learn"), 0.0)
-    vector_steps = 0
-    while run.step < steps:
-        learning = min(b.size for b in run.buffers) >= hp.learning_starts
-        t0 = time.perf_counter()
-        actions = run.act(epsilon(hp, run.step))
-        t1 = time.perf_counter()
-        run.env_step(actions)
-        t2 = time.perf_counter()
-        if (run.step // hp.num_envs) % hp.train_every == 0:
-            run.learn()
-        t3 = time.perf_counter()
-        if learning:
-            vector_steps += 1
-            for key, dt in zip(spent, (t1 - t0, t2 - t1, t3 - t2), strict=True):
-                spent[key] += dt
-    return {key: 1e3 * total / max(1, vector_steps) for key, total in spent.items()}
+        with open(Path(out, "log.csv")) as f:
+            half, last = ({k: float(v) for k, v in row.items() if v[:1].isdigit()}
+                          for row in list(csv.DictReader(f))[-2:])  # fmt: skip
+    done = last["step"] - half["step"]
+    wall = (last["wall_s"] - last["eval_wall_s"]) - (half["wall_s"] - half["eval_wall_s"])
+    vector_steps = done / DQNConfig.num_envs
+    parts = {part: 1e3 * (last[f"{part}_s"] - half[f"{part}_s"]) / vector_steps for part in PARTS}
+    return {"steps/s": done / wall, **parts}
 
 
 def main() -> None:
@@ -201,13 +179,15 @@ def main() -> None:
                 flush=True,
             )
 
-    print(f"\negcs train, {args.train_steps} building steps (one run each)")
+    print(f"\negcs train, {args.train_steps} building steps, one run each, second half;")
+    print("ms per vector step of the 8 buildings in each part (learn: with the learner's")
+    print("process, waiting for it)")
+    print(f"{'config':<12} {'learner':<12} {'steps/s':>8}" + "".join(f"{p:>8}" for p in PARTS))
     for config in ("paper", "office_4car"):
-        rate = train_steps_per_s(config, args.train_steps)
-        print(f"{config:<12} {rate:8.0f} steps/s", flush=True)
-    print(f"\negcs train's loop on paper, ms per vector step ({args.train_steps} steps, one run)")
-    for part, ms in train_split_ms("paper", args.train_steps).items():
-        print(f"{part:<16} {ms:6.2f}", flush=True)
+        for where, hp in (("own process", ()), ("same process", ("overlap=false",))):
+            figures = train_run(config, args.train_steps, *hp)
+            row = f"{config:<12} {where:<12} {figures.pop('steps/s'):8.0f}"
+            print(row + "".join(f"{ms:8.2f}" for ms in figures.values()), flush=True)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ and `egcs train` smoke runs (checkpoint, evaluate, resume, refusal of bad checkp
 
 from __future__ import annotations
 
+import csv
 import json
 import re
 import shutil
@@ -15,6 +16,7 @@ import torch
 
 from baselines.dqn.network import QNetwork, td_targets, td_update
 from baselines.dqn.smdp import TransitionBuilder
+from baselines.dqn.train import PARTS
 from egcs.cli import main
 
 
@@ -200,6 +202,11 @@ def test_train_writes_a_checkpoint_that_evaluate_loads(tmp_path, capsys, algo):
     out = tmp_path / algo
     assert train(out, algo, 400) == 0
     assert {p.name for p in out.iterdir()} >= {"model.pt", "state.pt", "log.csv"}
+    with open(out / "log.csv") as f:
+        last = list(csv.DictReader(f))[-1]
+    parts = [float(last[f"{part}_s"]) for part in PARTS]  # where the loop's time went
+    loop_s = float(last["wall_s"]) - float(last["eval_wall_s"])
+    assert min(parts) > 0 and sum(parts) <= loop_s + 0.1  # the log rounds to 0.1 s
     assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(weights(out)) == (1 if algo == "shared" else 2)
     capsys.readouterr()

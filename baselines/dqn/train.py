@@ -59,6 +59,11 @@ from egcs.observations import OBSERVATIONS
 from egcs.traffic import generate
 from egcs.wrappers import DispatcherOnly
 
+#: The parts of a vector step, as ``log.csv`` times them: sampling the batch and handing
+#: it to the learner, acting, stepping the buildings (and storing transitions), and the
+#: gradient step (with ``overlap``: waiting for the learner's process to finish it).
+PARTS = ("sample", "act", "step", "learn")
+
 #: Drawn beside the learner in ``learning_curve.png``, played on the same held-out days.
 CURVE = "learning_curve.png"
 
@@ -331,6 +336,7 @@ class Run:
         self.log: list[dict[str, Any]] = []
         self.wall_s = 0.0  # wall seconds of the run so far
         self.eval_wall_s = 0.0  # of which spent in held-out evaluations
+        self.spent = dict.fromkeys(PARTS, 0.0)  # wall seconds in each part of a vector step
         self.reference: dict[str, float] = {}  # heuristics on the held-out days
 
     def __getstate__(self) -> dict[str, Any]:
@@ -387,6 +393,23 @@ class Run:
         return actions
 
     # --- one vector step -----------------------------------------------------------
+
+    def vector_step(self, eps: float) -> None:
+        """Step every building copy once, with a gradient step every ``train_every``
+        vector steps (started before acting, finished after stepping), and add each
+        part's wall time to ``spent``."""
+        t0 = time.perf_counter()
+        if (self.step // self.hp.num_envs + 1) % self.hp.train_every == 0:
+            self.start_learning()
+        t1 = time.perf_counter()
+        actions = self.act(eps)
+        t2 = time.perf_counter()
+        self.env_step(actions)
+        t3 = time.perf_counter()
+        self.finish_learning()
+        t4 = time.perf_counter()
+        for part, start, end in zip(PARTS, (t0, t1, t2, t3), (t1, t2, t3, t4), strict=True):
+            self.spent[part] += end - start
 
     def env_step(self, actions: np.ndarray) -> None:
         """Step every building and store the transitions the step closed."""
@@ -583,11 +606,7 @@ def train(
     with run.learner_process():
         while run.step < hp.steps:
             eps = epsilon(hp, run.step)
-            vector_steps = run.step // hp.num_envs + 1
-            if vector_steps % hp.train_every == 0:
-                run.start_learning()
-            run.env_step(run.act(eps))
-            run.finish_learning()
+            run.vector_step(eps)
             if run.step >= next_eval or run.step >= hp.steps:
                 next_eval += hp.eval_every
                 eval_started = time.perf_counter()
@@ -608,6 +627,7 @@ def train(
                         "transitions": sum(b.size for b in run.buffers),
                         "wall_s": round(run.wall_s, 1),
                         "eval_wall_s": round(run.eval_wall_s, 1),
+                        **{f"{part}_s": round(secs, 2) for part, secs in run.spent.items()},
                     }
                 )
                 run.checkpoint(out, score)
@@ -618,7 +638,7 @@ def train(
                     writer.flush()
             if bar is not None:
                 bar.update(hp.num_envs)
-                if vector_steps % 50 == 0:
+                if run.step // hp.num_envs % 50 == 0:
                     bar.set_postfix(
                         eps=f"{eps:.2f}",
                         loss=f"{run.last['loss']:.3g}",
