@@ -43,6 +43,10 @@ class Target:
 #: boarding then pays at once, where the system reward pays only at the far end of the
 #: ride; the constraints make sure that whoever boards is delivered. ``crites_barto``
 #: trains on its native squared waits (Crites & Barto's own objective).
+#: The shipped models were trained with the gradient steps in the trainer's process, which
+#: draws each batch after the step (``DQNConfig.overlap``); keeping that order keeps
+#: ``make models`` reproducing them bit for bit.
+AS_SHIPPED = {"overlap": False}
 SQUARED = {"reward_scale": 0.001, "eval_metric": "mean_squared_wait_s2"}
 WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
@@ -104,7 +108,7 @@ def train(name: str, target: Target, out: Path) -> Path:
     from baselines.dqn.train import train as train_dqn
 
     cfg = egcs.load_config(target.config, {**target.settings, **target.training})
-    hp = DQNConfig(algo=target.algo, steps=target.steps).replace(target.hp)
+    hp = DQNConfig(algo=target.algo, steps=target.steps).replace({**AS_SHIPPED, **target.hp})
     start = time.perf_counter()
     train_dqn(cfg, hp, out, progress=False)
     minutes = (time.perf_counter() - start) / 60

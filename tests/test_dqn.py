@@ -228,9 +228,8 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):
         assert torch.equal(a, b)
 
 
-def learner_tensors(path):
-    """Every tensor of the learner in a run's ``state.pt``: networks, targets, Adam's moments."""
-    learner = torch.load(path / "state.pt", weights_only=False)["run"].learner
+def learner_tensors(learner):
+    """Every tensor of a learner: networks, targets, Adam's moments."""
     nets = [*learner.q, *learner.q_target]
     tensors = [p for net in nets for p in net.state_dict().values()]
     for optimizer in learner.optimizers:
@@ -239,14 +238,26 @@ def learner_tensors(path):
 
 
 @pytest.mark.parametrize("algo", ["shared", "independent"])
-def test_the_learner_process_trains_the_same_networks_as_one_process(tmp_path, algo):
-    runs = {overlap: tmp_path / str(overlap) for overlap in ("true", "false")}
-    for overlap, out in runs.items():
-        assert train(out, algo, 400, "--hp", f"overlap={overlap}") == 0
-    together, apart = (learner_tensors(out) for out in runs.values())
-    assert len(together) == len(apart) > 4 * (1 if algo == "shared" else 2)
-    for a, b in zip(together, apart, strict=True):
-        assert torch.equal(a, b)
+def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(algo):
+    import egcs
+    from baselines.dqn.train import DQNConfig, Run
+
+    cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform"})
+    hp = DQNConfig(algo=algo, num_envs=2, hidden=(16,), batch_size=16, learning_starts=32)
+    runs = [Run(cfg, hp), Run(cfg, hp)]
+    with runs[0].learner_process():  # its gradient steps in a child process
+        for run in runs:
+            for _ in range(150):  # learning starts after about 20 vector steps
+                run.start_learning()
+                run.env_step(run.act(eps=0.5))
+                run.finish_learning()
+        runs[0].remote.sync()
+        together, apart = (learner_tensors(run.learner) for run in runs)
+        assert len(together) == len(apart) > 4 * len(runs[0].learner.q)  # Adam has stepped
+        for a, b in zip(together, apart, strict=True):
+            assert torch.equal(a, b)
+        acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
+        assert all(map(torch.equal, *acting))  # the cars act on the same weights
 
 
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path):

@@ -1,12 +1,12 @@
 """The learner: the Q-networks, their Polyak targets and Adam optimizers, and the gradient
 step on a sampled batch, run in the trainer's process or in a process of its own.
 
-A vector step of training starts a gradient step (``start``) on a batch sampled from the
-transitions stored so far, lets the cars act and the buildings step, and then finishes it
-(``finish``). ``Learner`` does the gradient step inside ``finish``; ``LearnerProcess``
-does it in a child process while the trainer acts and steps the buildings, so that
-learning and simulating share the two cores. Both see the same batches and act on the
-same weights (those from before the step), so they train the same networks to the bit.
+The trainer hands a gradient step's batches over with ``start`` and collects its result
+with ``finish``. ``Learner`` does the step inside ``finish``. ``LearnerProcess`` does it
+in a child process from ``start`` on, while the trainer acts and steps the buildings, so
+that learning and simulating share two cores. Given the same batches, and acting on the
+same weights in between (those from before the step), both train the same networks to
+the bit.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class Learner:
         self.q = networks
         self.q_target = [copy.deepcopy(q) for q in networks]
         self.optimizers = [
-            torch.optim.Adam(q.parameters(), lr=learning_rate, fused=True) for q in networks
+            torch.optim.Adam(q.parameters(), lr=learning_rate, foreach=True) for q in networks
         ]
         self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
         self.pending: tuple[dict[int, Batch], float] | None = None

@@ -59,9 +59,10 @@ from egcs.observations import OBSERVATIONS
 from egcs.traffic import generate
 from egcs.wrappers import DispatcherOnly
 
-#: The parts of a vector step, as ``log.csv`` times them: sampling the batch and handing
-#: it to the learner, acting, stepping the buildings (and storing transitions), and the
-#: gradient step (with ``overlap``: waiting for the learner's process to finish it).
+#: The parts of a vector step, as ``log.csv`` times them (``Run.vector_step``): drawing
+#: the batch and handing it to the learner's process, acting, stepping the buildings
+#: (and storing transitions), and the gradient step (with the learner's process, waiting
+#: for it to finish; in one process, drawing the batch and the step itself).
 PARTS = ("sample", "act", "step", "learn")
 
 #: Drawn beside the learner in ``learning_curve.png``, played on the same held-out days.
@@ -190,7 +191,8 @@ class DQNConfig:
     overlap: bool = True
     """Do the gradient steps in a process of their own while the cars act and the
     buildings step, so that the two share the CPU's cores (``baselines.dqn.learner``).
-    The networks are the same to the bit either way; False keeps one process."""
+    A step's batch is then drawn before the step's transitions are stored; False keeps
+    one process and draws it after (as the shipped models were trained)."""
 
     def check(self) -> None:
         if self.algo not in ("shared", "independent"):
@@ -396,16 +398,21 @@ class Run:
 
     def vector_step(self, eps: float) -> None:
         """Step every building copy once, with a gradient step every ``train_every``
-        vector steps (started before acting, finished after stepping), and add each
-        part's wall time to ``spent``."""
+        vector steps, and add each part's wall time to ``spent``. With the learner's
+        process the gradient step's batch is drawn first and learned from while the cars
+        act and the buildings step; in one process it is drawn after the step, from its
+        transitions too (the order the shipped models were trained in)."""
+        learning = (self.step // self.hp.num_envs + 1) % self.hp.train_every == 0
         t0 = time.perf_counter()
-        if (self.step // self.hp.num_envs + 1) % self.hp.train_every == 0:
+        if learning and self.remote is not None:
             self.start_learning()
         t1 = time.perf_counter()
         actions = self.act(eps)
         t2 = time.perf_counter()
         self.env_step(actions)
         t3 = time.perf_counter()
+        if learning and self.remote is None:
+            self.start_learning()
         self.finish_learning()
         t4 = time.perf_counter()
         for part, start, end in zip(PARTS, (t0, t1, t2, t3), (t1, t2, t3, t4), strict=True):
