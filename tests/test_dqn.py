@@ -242,8 +242,11 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
     import egcs
     from baselines.dqn.train import DQNConfig, Run
 
-    cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform"})
-    hp = DQNConfig(algo=algo, num_envs=2, hidden=(16,), batch_size=16, learning_starts=32)
+    short = {"traffic.rate_per_s": 0.05, "traffic.duration_s": 400, "env.end_s": 28200}
+    cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform", **short})
+    hp = DQNConfig(
+        algo=algo, num_envs=2, hidden=(16,), batch_size=16, learning_starts=32, eval_seeds=(1, 2, 3)
+    )
     runs = [Run(cfg, hp), Run(cfg, hp)]
     with runs[0].learner_process():  # its gradient steps in a child process
         for run in runs:
@@ -258,6 +261,10 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
             assert torch.equal(a, b)
         acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
         assert all(map(torch.equal, *acting))  # the cars act on the same weights
+        # the child plays days 2 and 3 of the evaluation while the trainer plays day 1
+        scores = [(run.evaluate(), run.last_eval, run.last_delivered) for run in runs]
+        assert scores[0] == scores[1] and scores[0][0] < float("inf")  # everyone delivered
+        assert runs[0].reference == runs[1].reference and len(runs[0].reference) == 3
 
 
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path):

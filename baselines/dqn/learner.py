@@ -16,13 +16,14 @@ import copy
 import sys
 import traceback
 import types
+from collections.abc import Callable
 from typing import Any
 
 import torch
 import torch.multiprocessing as mp
 
 from baselines.dqn.network import QNetwork, soft_update, td_update
-from egcs.config import fail
+from egcs.config import Config, fail
 
 #: A batch of transitions, as ``ReplayBuffer.sample`` keys them, as tensors.
 Batch = dict[str, torch.Tensor]
@@ -101,10 +102,11 @@ class LearnerProcess:
 
     The online networks' weights live in shared memory: the child writes them, and
     ``finish`` copies them into ``actors``, the trainer's own networks, so that acting never
-    reads weights being written. Batches travel through shared tensors shaped like
-    ``batch_like`` (one set per network), messages through a pipe. ``sync`` brings the
-    child's targets and optimizers back into ``learner`` (for checkpoints); ``close``
-    stops the child. ``threads``: torch's CPU threads in the child."""
+    reads weights being written. Between gradient steps the child also plays held-out
+    days (``start_playing``), so evaluations use both cores too. Batches travel through
+    shared tensors shaped like ``batch_like`` (one set per network), messages through a
+    pipe. ``sync`` brings the child's targets and optimizers back into ``learner`` (for
+    checkpoints); ``close`` stops the child. ``threads``: torch's CPU threads in it."""
 
     def __init__(self, learner: Learner, batch_like: Batch, threads: int) -> None:
         self.learner = learner
@@ -138,7 +140,7 @@ class LearnerProcess:
         for k, batch in batches.items():
             for key, value in batch.items():
                 self.batches[k][key].copy_(value)
-        self.conn.send(("update", list(batches), margin_weight))
+        self.conn.send(("update", (list(batches), margin_weight)))
         self.started = True
 
     def finish(self) -> tuple[float, float] | None:
@@ -156,8 +158,17 @@ class LearnerProcess:
 
     def sync(self) -> None:
         """Copy the child's targets and optimizers into ``learner`` (between steps)."""
-        self.conn.send(("state", None, None))
+        self.conn.send(("state", ()))
         self.learner.load(self.receive())
+
+    def start_playing(self, config: Config, make: Callable[[Any], Any], seeds: list[int]) -> None:
+        """Have the child play ``make(env)``'s policy on the days ``seeds`` (between
+        gradient steps; ``make`` must pickle)."""
+        self.conn.send(("play", (config, make, seeds)))
+
+    def finish_playing(self) -> list[dict[str, Any]]:
+        """The metrics of the days handed over by ``start_playing``."""
+        return self.receive()
 
     def receive(self) -> Any:
         try:
@@ -171,7 +182,7 @@ class LearnerProcess:
     def close(self) -> None:
         """Stop the child (it also stops by itself when the pipe closes)."""
         with contextlib.suppress(OSError):  # the child may be gone already
-            self.conn.send(("stop", None, None))
+            self.conn.send(("stop", ()))
         self.process.join(timeout=10)
         if self.process.is_alive():
             self.process.kill()
@@ -179,18 +190,24 @@ class LearnerProcess:
 
 
 def serve(learner: Learner, conn: Any, batches: list[Batch], threads: int) -> None:
-    """The child's loop: gradient steps and state on request, until told to stop."""
+    """The child's loop: gradient steps, state and held-out days on request, until told
+    to stop."""
+    from baselines.policy import play_days
+
     torch.set_num_threads(threads)
     while True:
         try:
-            kind, nets, margin_weight = conn.recv()
+            kind, args = conn.recv()
         except EOFError:  # the trainer is gone
             return
         try:
             if kind == "update":
+                nets, margin_weight = args
                 reply: Any = learner.update({k: batches[k] for k in nets}, margin_weight)
             elif kind == "state":
                 reply = learner.state()
+            elif kind == "play":
+                reply = play_days(*args)
             else:
                 return
         except Exception:  # noqa: BLE001 - reported to the trainer, which raises it

@@ -18,6 +18,7 @@ import contextlib
 import csv
 import dataclasses
 import difflib
+import functools
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -493,31 +494,37 @@ class Run:
     # --- evaluation, logs, checkpoints ----------------------------------------------
 
     def held_out(self, make: Any, config: Config) -> list[dict[str, Any]]:
-        """The metrics of ``make(env)``'s policy on each held-out day of ``config``."""
-        return play_days(config, make, self.hp.eval_seeds)
+        """The metrics of ``make(env)``'s policy on each held-out day of ``config``; with
+        the learner's process, it plays the second half of the days meanwhile."""
+        seeds = list(self.hp.eval_seeds)
+        if self.remote is None or len(seeds) < 2:
+            return play_days(config, make, seeds)
+        half = len(seeds) // 2
+        self.remote.start_playing(config, make, seeds[half:])
+        return play_days(config, make, seeds[:half]) + self.remote.finish_playing()
 
     def evaluate(self) -> float:
         """The greedy policy's ``eval_metric`` on the held-out days; a policy that leaves
         anyone undelivered scores infinity."""
         metric = self.hp.eval_metric
         if not self.reference:  # on the config as given, as egcs evaluate plays them
-            seed = self.hp.seed
             for name in REFERENCE_POLICIES:
-                days = self.held_out(
-                    lambda env, n=name: make_policy(n, env, seed), self.given_config
-                )
+                make = functools.partial(make_policy, name, seed=self.hp.seed)
+                days = self.held_out(make, self.given_config)
                 self.reference[name] = float(np.mean([m[metric] for m in days]))
-        days = self.held_out(self.greedy_policy, self.config)
+        greedy = functools.partial(
+            greedy_policy,
+            networks=self.networks,
+            parking=self.parking,
+            cars=self.hp.cars,
+            seed=self.hp.seed,
+        )
+        days = self.held_out(greedy, self.config)
         self.last_eval = float(np.mean([m[metric] for m in days]))
         self.last_delivered = float(
             np.mean([m["delivered"] / max(1, m["passengers"]) for m in days])
         )
         return self.last_eval if self.last_delivered == 1.0 else float("inf")
-
-    def greedy_policy(self, env: Any) -> DQNPolicy:
-        """The networks as they are now, greedy, on ``env`` (beside ``hp.cars``'s cars)."""
-        cars = make_policy(self.hp.cars, env, self.hp.seed) if self.hp.cars else None
-        return DQNPolicy(env, self.networks, self.parking, cars)
 
     def model_payload(self) -> dict[str, Any]:
         hp = dataclasses.asdict(self.hp)
@@ -563,6 +570,14 @@ class Run:
                 f"{self.config.name}: {self.hp.algo} DQN, held-out days {list(self.hp.eval_seeds)}"
             )
             learning_curve(self.log, self.hp.eval_metric, self.reference, title, out / CURVE)
+
+
+def greedy_policy(
+    env: Any, networks: list[QNetwork], parking: QuietParking | None, cars: str, seed: int
+) -> DQNPolicy:
+    """``networks``, greedy, on ``env``, beside the heuristic ``cars`` (seeded with
+    ``seed``) playing the cars if named."""
+    return DQNPolicy(env, networks, parking, make_policy(cars, env, seed) if cars else None)
 
 
 def load_run(out: Path) -> Run:
