@@ -108,21 +108,20 @@ def on_simulator(config: str, overrides: dict | None = None) -> Callable[[int], 
 
 
 def train_run(config: str, steps: int, *hp: str) -> dict[str, float]:
-    """One ``egcs train`` run of ``steps`` building steps, read from its own clocks in
-    ``log.csv`` over its second half (learning has started by then; held-out evaluations
-    excluded): building steps per wall second, and ms per vector step in each part."""
+    """One ``egcs train`` run of ``steps`` building steps, over its second half (learning
+    has started by then), from the loop's own clocks in ``log.csv`` (held-out evaluations
+    and checkpoints excluded): building steps per second of the loop, and ms per vector
+    step in each part."""
     with tempfile.TemporaryDirectory() as out:
         hps = [arg for value in (f"eval_every={steps // 2}", *hp) for arg in ("--hp", value)]
         args = ["train", "--config", config, "--steps", str(steps), "--out", out, *hps]
         subprocess.run([EGCS, *args], check=True, capture_output=True)
         with open(Path(out, "log.csv")) as f:
-            half, last = ({k: float(v) for k, v in row.items() if v[:1].isdigit()}
-                          for row in list(csv.DictReader(f))[-2:])  # fmt: skip
-    done = last["step"] - half["step"]
-    wall = (last["wall_s"] - last["eval_wall_s"]) - (half["wall_s"] - half["eval_wall_s"])
-    vector_steps = done / DQNConfig.num_envs
-    parts = {part: 1e3 * (last[f"{part}_s"] - half[f"{part}_s"]) / vector_steps for part in PARTS}
-    return {"steps/s": done / wall, **parts}
+            half, last = list(csv.DictReader(f))[-2:]
+    seconds = {p: float(last[f"{p}_s"]) - float(half[f"{p}_s"]) for p in PARTS}
+    done = int(last["step"]) - int(half["step"])
+    per_vector_step = {p: 1e3 * s * DQNConfig.num_envs / done for p, s in seconds.items()}
+    return {"steps/s": done / sum(seconds.values()), **per_vector_step}
 
 
 def main() -> None:

@@ -226,6 +226,9 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):
     assert train(resumed, "shared", 600, "--resume") == 0
     for a, b in zip(weights(straight), weights(resumed), strict=True):
         assert torch.equal(a, b)
+    learners = [torch.load(out / "state.pt", weights_only=False)["run"].learner
+                for out in (straight, resumed)]  # fmt: skip
+    assert all(map(torch.equal, *map(learner_tensors, learners)))  # as of the last step
 
 
 def learner_tensors(learner):
@@ -247,29 +250,45 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
     hp = DQNConfig(
         algo=algo, num_envs=2, hidden=(16,), batch_size=16, learning_starts=32, eval_seeds=(1, 2, 3)
     )
-    runs = [Run(cfg, hp), Run(cfg, hp)]
-    with runs[0].learner_process():  # its gradient steps in a child process
-        for run in runs:
-            for _ in range(150):  # learning starts after about 20 vector steps
-                run.start_learning()
-                run.env_step(run.act(eps=0.5))
-                run.finish_learning()
-        runs[0].remote.sync()
-        together, apart = (learner_tensors(run.learner) for run in runs)
-        assert len(together) == len(apart) > 4 * len(runs[0].learner.q)  # Adam has stepped
-        for a, b in zip(together, apart, strict=True):
-            assert torch.equal(a, b)
-        acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
-        assert all(map(torch.equal, *acting))  # the cars act on the same weights
-        # the child plays days 2 and 3 of the evaluation while the trainer plays day 1
-        scores = [(run.evaluate(), run.last_eval, run.last_delivered) for run in runs]
-        assert scores[0] == scores[1] and scores[0][0] < float("inf")  # everyone delivered
-        assert runs[0].reference == runs[1].reference and len(runs[0].reference) == 3
+    threads = torch.get_num_threads()
+    torch.set_num_threads(hp.torch_threads)  # as the child's
+    runs = [Run(cfg, hp), Run(cfg, hp)]  # with hp.overlap: the same order of work
+    try:
+        with runs[0].learner_process():  # its gradient steps in a child process
+            assert runs[0].remote is not None and runs[1].remote is None
+            for run in runs:
+                for _ in range(150):  # learning starts after about 20 vector steps
+                    run.vector_step(eps=0.5)
+            runs[0].remote.sync()
+            together, apart = (learner_tensors(run.learner) for run in runs)
+            assert len(together) == len(apart) > 4 * len(runs[0].learner.q)  # Adam has stepped
+            assert all(map(torch.equal, together, apart))
+            acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
+            assert all(map(torch.equal, *acting))  # the cars act on the same weights
+            played = []  # the days the child plays while the trainer plays the first
+            start_playing = runs[0].remote.start_playing
+            runs[0].remote.start_playing = lambda c, m, seeds: (
+                played.append(seeds),
+                start_playing(c, m, seeds),
+            )
+            scores = [(run.evaluate(), run.last_eval, run.last_delivered) for run in runs]
+            assert scores[0] == scores[1] and scores[0][0] < float("inf")  # all delivered
+            assert runs[0].reference == runs[1].reference and len(runs[0].reference) == 3
+            assert played == [[2, 3]] * 4  # three heuristics' days, then the learner's
+    finally:
+        torch.set_num_threads(threads)
 
 
-def test_bad_checkpoints_are_refused_with_one_line(tmp_path):
+def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     out = tmp_path / "run"
     assert train(out, "shared", 200) == 0
+    older = tmp_path / "older"  # a state.pt of an older format: its classes have changed
+    shutil.copytree(out, older)
+    state = torch.load(older / "state.pt", weights_only=False)
+    torch.save({**state, "format": "egcs-dqn-state/4"}, older / "state.pt")
+    capsys.readouterr()
+    assert train(older, "shared", 400, "--resume") == 2
+    assert "--resume: not an egcs-dqn-state/5 training state" in capsys.readouterr().err
     corrupt = tmp_path / "corrupt"
     shutil.copytree(out, corrupt)
     data = (corrupt / "model.pt").read_bytes()

@@ -13,17 +13,18 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import signal
 import sys
 import traceback
 import types
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NoReturn
 
 import torch
 import torch.multiprocessing as mp
 
 from baselines.dqn.network import QNetwork, soft_update, td_update
-from egcs.config import Config, fail
+from egcs.config import Config, ConfigError, fail
 
 #: A batch of transitions, as ``ReplayBuffer.sample`` keys them, as tensors.
 Batch = dict[str, torch.Tensor]
@@ -49,8 +50,18 @@ class Learner:
         self.optimizers = [
             torch.optim.Adam(q.parameters(), lr=learning_rate, foreach=True) for q in networks
         ]
-        self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
+        self.learning_rate, self.max_grad_norm = learning_rate, max_grad_norm
+        self.tau, self.margin = tau, margin
         self.pending: tuple[dict[int, Batch], float] | None = None
+
+    def hyperparameters(self) -> dict[str, float]:
+        """The constructor's arguments besides the networks."""
+        return {
+            "learning_rate": self.learning_rate,
+            "max_grad_norm": self.max_grad_norm,
+            "tau": self.tau,
+            "margin": self.margin,
+        }
 
     @property
     def actors(self) -> list[QNetwork]:
@@ -105,8 +116,9 @@ class LearnerProcess:
     reads weights being written. Between gradient steps the child also plays held-out
     days (``start_playing``), so evaluations use both cores too. Batches travel through
     shared tensors shaped like ``batch_like`` (one set per network), messages through a
-    pipe. ``sync`` brings the child's targets and optimizers back into ``learner`` (for
-    checkpoints); ``close`` stops the child. ``threads``: torch's CPU threads in it."""
+    pipe. The targets and optimizers the child steps are its own: ``sync`` copies them
+    into ``learner`` (for checkpoints). ``close`` stops the child. ``threads``: torch's
+    CPU threads in it."""
 
     def __init__(self, learner: Learner, batch_like: Batch, threads: int) -> None:
         self.learner = learner
@@ -120,18 +132,14 @@ class LearnerProcess:
         self.started = False
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(
-            target=serve, args=(learner, child, self.batches, threads), daemon=True
-        )
-        # The child imports this module, never the caller's script: a script that trains
-        # without an ``if __name__ == "__main__"`` guard would otherwise run again in it.
-        main = sys.modules["__main__"]
-        sys.modules["__main__"] = types.ModuleType("__main__")
-        try:
-            self.process.start()
-        finally:
-            sys.modules["__main__"] = main
+        # The child gets copies of the targets and optimizers (pickling would move the
+        # trainer's own into shared memory).
+        own = copy.deepcopy(learner.state())
+        args = (learner.q, own, learner.hyperparameters(), child, self.batches, threads)
+        self.process = ctx.Process(target=serve, args=args, daemon=True)
+        start_without_main(self.process)
         child.close()
+        self.receive()  # ready: torch imported, so no gradient step waits for that
 
     def start(self, batches: dict[int, Batch], margin_weight: float) -> None:
         """Hand the child one gradient step per network in ``batches``; returns at once."""
@@ -140,7 +148,7 @@ class LearnerProcess:
         for k, batch in batches.items():
             for key, value in batch.items():
                 self.batches[k][key].copy_(value)
-        self.conn.send(("update", (list(batches), margin_weight)))
+        self.send("update", list(batches), margin_weight)
         self.started = True
 
     def finish(self) -> tuple[float, float] | None:
@@ -158,26 +166,42 @@ class LearnerProcess:
 
     def sync(self) -> None:
         """Copy the child's targets and optimizers into ``learner`` (between steps)."""
-        self.conn.send(("state", ()))
-        self.learner.load(self.receive())
+        self.send("state")
+        self.learner.load(copy.deepcopy(self.receive()))  # not the pipe's shared tensors
 
     def start_playing(self, config: Config, make: Callable[[Any], Any], seeds: list[int]) -> None:
         """Have the child play ``make(env)``'s policy on the days ``seeds`` (between
         gradient steps; ``make`` must pickle)."""
-        self.conn.send(("play", (config, make, seeds)))
+        self.send("play", config, make, seeds)
 
     def finish_playing(self) -> list[dict[str, Any]]:
         """The metrics of the days handed over by ``start_playing``."""
         return self.receive()
 
+    def send(self, kind: str, *args: Any) -> None:
+        if self.started:
+            raise RuntimeError(f"the learner process is busy; {kind} must wait for finish()")
+        try:
+            self.conn.send((kind, args))
+        except OSError:
+            self.died()
+
     def receive(self) -> Any:
+        """The child's answer; its ConfigError is raised here, and any other error with
+        the child's traceback."""
         try:
             kind, payload = self.conn.recv()
-        except EOFError:
-            raise fail("egcs train", "the learner process died", self.process.exitcode) from None
+        except (EOFError, OSError):
+            self.died()
         if kind == "error":
+            if isinstance(payload, ConfigError):
+                raise payload
             raise RuntimeError(f"in the learner process:\n{payload}")
         return payload
+
+    def died(self) -> NoReturn:
+        self.process.join(timeout=1)
+        raise fail("egcs train", "the learner process died", self.process.exitcode) from None
 
     def close(self) -> None:
         """Stop the child (it also stops by itself when the pipe closes)."""
@@ -189,12 +213,35 @@ class LearnerProcess:
         self.conn.close()
 
 
-def serve(learner: Learner, conn: Any, batches: list[Batch], threads: int) -> None:
+def start_without_main(process: Any) -> None:
+    """Start a ``spawn`` process that imports only what its target needs, never the
+    caller's ``__main__``: a script that trains without an ``if __name__ == "__main__"``
+    guard would otherwise run again in it (spawn re-imports ``__main__`` by its file)."""
+    main = sys.modules["__main__"]
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        process.start()
+    finally:
+        sys.modules["__main__"] = main
+
+
+def serve(
+    networks: list[QNetwork],
+    state: dict[str, list[dict[str, Any]]],
+    hyperparameters: dict[str, float],
+    conn: Any,
+    batches: list[Batch],
+    threads: int,
+) -> None:
     """The child's loop: gradient steps, state and held-out days on request, until told
-    to stop."""
+    to stop. Ctrl-C is the trainer's to handle: it stops the child."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     from baselines.policy import play_days
 
     torch.set_num_threads(threads)
+    learner = Learner(networks, **hyperparameters)
+    learner.load(state)
+    conn.send(("ok", None))
     while True:
         try:
             kind, args = conn.recv()
@@ -202,15 +249,14 @@ def serve(learner: Learner, conn: Any, batches: list[Batch], threads: int) -> No
             return
         try:
             if kind == "update":
-                nets, margin_weight = args
-                reply: Any = learner.update({k: batches[k] for k in nets}, margin_weight)
+                reply: Any = learner.update({k: batches[k] for k in args[0]}, args[1])
             elif kind == "state":
                 reply = learner.state()
             elif kind == "play":
                 reply = play_days(*args)
             else:
                 return
-        except Exception:  # noqa: BLE001 - reported to the trainer, which raises it
-            conn.send(("error", traceback.format_exc()))
+        except Exception as exc:  # noqa: BLE001 - reported to the trainer, which raises it
+            conn.send(("error", exc if isinstance(exc, ConfigError) else traceback.format_exc()))
             return
         conn.send(("ok", reply))

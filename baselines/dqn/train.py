@@ -61,9 +61,9 @@ from egcs.traffic import generate
 from egcs.wrappers import DispatcherOnly
 
 #: The parts of a vector step, as ``log.csv`` times them (``Run.vector_step``): drawing
-#: the batch and handing it to the learner's process, acting, stepping the buildings
+#: the batch (and handing it to the learner's process), acting, stepping the buildings
 #: (and storing transitions), and the gradient step (with the learner's process, waiting
-#: for it to finish; in one process, drawing the batch and the step itself).
+#: for it to finish).
 PARTS = ("sample", "act", "step", "learn")
 
 #: Drawn beside the learner in ``learning_curve.png``, played on the same held-out days.
@@ -354,7 +354,7 @@ class Run:
 
     def net_of(self, sub_env: int) -> int:
         """Which network a sub-env (learned agent ``sub_env % n`` of a building copy) uses."""
-        return 0 if len(self.networks) == 1 else sub_env % self.n_learned
+        return 0 if len(self.buffers) == 1 else sub_env % self.n_learned
 
     # --- acting --------------------------------------------------------------------
 
@@ -399,25 +399,28 @@ class Run:
 
     def vector_step(self, eps: float) -> None:
         """Step every building copy once, with a gradient step every ``train_every``
-        vector steps, and add each part's wall time to ``spent``. With the learner's
-        process the gradient step's batch is drawn first and learned from while the cars
-        act and the buildings step; in one process it is drawn after the step, from its
-        transitions too (the order the shipped models were trained in)."""
+        vector steps, and add each part's wall time to ``spent``. With ``hp.overlap`` the
+        gradient step's batch is drawn first and learned from (by the learner's process)
+        while the cars act and the buildings step; without, it is drawn after the step,
+        from its transitions too (the order the shipped models were trained in)."""
         learning = (self.step // self.hp.num_envs + 1) % self.hp.train_every == 0
         t0 = time.perf_counter()
-        if learning and self.remote is not None:
+        if learning and self.hp.overlap:
             self.start_learning()
         t1 = time.perf_counter()
         actions = self.act(eps)
         t2 = time.perf_counter()
         self.env_step(actions)
         t3 = time.perf_counter()
-        if learning and self.remote is None:
+        if learning and not self.hp.overlap:
             self.start_learning()
-        self.finish_learning()
         t4 = time.perf_counter()
-        for part, start, end in zip(PARTS, (t0, t1, t2, t3), (t1, t2, t3, t4), strict=True):
-            self.spent[part] += end - start
+        self.finish_learning()
+        t5 = time.perf_counter()
+        self.spent["sample"] += (t1 - t0) + (t4 - t3)
+        self.spent["act"] += t2 - t1
+        self.spent["step"] += t3 - t2
+        self.spent["learn"] += t5 - t4
 
     def env_step(self, actions: np.ndarray) -> None:
         """Step every building and store the transitions the step closed."""
@@ -611,12 +614,12 @@ def train(
         import matplotlib  # noqa: F401 - the learning curve needs it at every checkpoint
     except ModuleNotFoundError:
         raise fail("egcs train", "needs matplotlib: pip install 'egcs[learn]'", "none") from None
-    torch.set_num_threads(hp.torch_threads)
     out.mkdir(parents=True, exist_ok=True)
     run = load_run(out) if resume else Run(config, hp)
     if resume:
         run.hp = dataclasses.replace(run.hp, steps=hp.steps)  # allow extending a run
     hp = run.hp
+    torch.set_num_threads(hp.torch_threads)
     writer = tensorboard_writer(out) if hp.tensorboard else None
     bar = None
     if progress:
