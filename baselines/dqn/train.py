@@ -99,9 +99,10 @@ RANGES = {
 
 @dataclass
 class DQNConfig:
-    """Hyperparameters. The defaults are the ones that learned (see README). Steps count
-    the learned agents' env steps: building steps, or with ``cars`` dispatcher steps (one
-    per registration)."""
+    """Hyperparameters. The defaults are the ones that learned (see README; the shipped
+    models were trained in one process, ``overlap`` False). Steps count the learned
+    agents' env steps: building steps, or with ``cars`` dispatcher steps (one per
+    registration)."""
 
     algo: str = "shared"
     """``shared`` (one network for all cars) or ``independent`` (one per car)."""
