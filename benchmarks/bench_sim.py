@@ -107,20 +107,21 @@ def on_simulator(config: str, overrides: dict | None = None) -> Callable[[int], 
     return run
 
 
-def train_run(config: str, steps: int, *hp: str) -> dict[str, float]:
+def train_run(config: str, steps: int, num_envs: int, *hp: str) -> dict[str, float]:
     """One ``egcs train`` run of ``steps`` building steps, over its second half (learning
     has started by then), from the loop's own clocks in ``log.csv`` (held-out evaluations
     and checkpoints excluded): building steps per second of the loop, and ms per vector
     step in each part."""
     with tempfile.TemporaryDirectory() as out:
-        hps = [arg for value in (f"eval_every={steps // 2}", *hp) for arg in ("--hp", value)]
+        values = (f"eval_every={steps // 2}", f"num_envs={num_envs}", *hp)
+        hps = [arg for value in values for arg in ("--hp", value)]
         args = ["train", "--config", config, "--steps", str(steps), "--out", out, *hps]
         subprocess.run([EGCS, *args], check=True, capture_output=True)
         with open(Path(out, "log.csv")) as f:
             half, last = list(csv.DictReader(f))[-2:]
     seconds = {p: float(last[f"{p}_s"]) - float(half[f"{p}_s"]) for p in PARTS}
     done = int(last["step"]) - int(half["step"])
-    per_vector_step = {p: 1e3 * s * DQNConfig.num_envs / done for p, s in seconds.items()}
+    per_vector_step = {p: 1e3 * s * num_envs / done for p, s in seconds.items()}
     return {"steps/s": done / sum(seconds.values()), **per_vector_step}
 
 
@@ -178,15 +179,23 @@ def main() -> None:
                 flush=True,
             )
 
-    print(f"\negcs train, {args.train_steps} building steps, one run each, second half;")
-    print("ms per vector step of the 8 buildings in each part (learn: with the learner's")
-    print("process, waiting for it)")
-    print(f"{'config':<12} {'learner':<12} {'steps/s':>8}" + "".join(f"{p:>8}" for p in PARTS))
-    for config in ("paper", "office_4car"):
-        for where, hp in (("own process", ()), ("same process", ("overlap=false",))):
-            figures = train_run(config, args.train_steps, *hp)
-            row = f"{config:<12} {where:<12} {figures.pop('steps/s'):8.0f}"
-            print(row + "".join(f"{ms:8.2f}" for ms in figures.values()), flush=True)
+    print(f"\negcs train, {args.train_steps} building steps, one run each, its second half:")
+    print("building steps per second of the loop, and ms per vector step (one step of")
+    print("every building copy) in each part; learn is the wait for the learner's process")
+    header = f"{'config':<12} {'copies':>6} {'learner':<13} {'steps/s':>7}"
+    print(header + "".join(f"{p:>7}" for p in PARTS))
+    default = DQNConfig.num_envs
+    runs = [
+        ("paper", default, "own process", ()),
+        ("paper", default, "same process", ("overlap=false",)),
+        ("paper", 2 * default, "own process", ()),
+        ("office_4car", default, "own process", ()),
+        ("office_4car", default, "same process", ("overlap=false",)),
+    ]
+    for config, copies, where, hp in runs:
+        figures = train_run(config, args.train_steps, copies, *hp)
+        row = f"{config:<12} {copies:6d} {where:<13} {figures.pop('steps/s'):7.0f}"
+        print(row + "".join(f"{ms:7.2f}" for ms in figures.values()), flush=True)
 
 
 if __name__ == "__main__":
