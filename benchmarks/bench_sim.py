@@ -14,8 +14,9 @@ inside each timed run):
 - the ``eta`` dispatcher, whose cost grows with the lit calls times the cars: an
   ``office_4car`` day, and the 60-floor, 12-car morning peak (08:00-10:00);
 - ``egcs train`` building steps per second, with the gradient steps in a process of
-  their own (the default) and in the trainer's, and how a vector step splits between
-  sampling, acting, stepping the buildings and learning.
+  their own (the default) and in the trainer's, and with twice the building copies;
+  and how a vector step splits between drawing the batch, acting, stepping the
+  buildings and learning.
 
     python benchmarks/bench_sim.py [--runs 5] [--quick] [--only TEXT]
 """
