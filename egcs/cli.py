@@ -201,10 +201,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
     from baselines.dqn.train import DQNConfig, train
 
-    hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed).replace(
-        _overrides(args.hp, "--hp")
-    )
-    run = train(cfg, hp, Path(args.out), resume=args.resume)
+    given = _overrides(args.hp, "--hp")
+    hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed).replace(given)
+    run = train(cfg, hp, Path(args.out), resume=args.resume, given=set(given))
     print(
         f"trained {run.hp.algo} DQN for {run.step} steps ({run.episodes} episodes, "
         f"{run.wall_s:.0f} s); held-out {run.hp.eval_metric} {run.last_eval:.1f} (best kept "

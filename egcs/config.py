@@ -43,10 +43,11 @@ class ConfigError(ValueError):
 
 def fail(where: str, what: str, got: Any) -> ConfigError:
     """The contract's error line: ``<where>: <what> (got <value>)``."""
-    return ConfigError(f"{where}: {what} (got {_show(got)})")
+    return ConfigError(f"{where}: {what} (got {show_value(got)})")
 
 
-def _show(value: Any) -> str:
+def show_value(value: Any) -> str:
+    """A value as error lines and YAML write it (true, null, [1, 2])."""
     if value is None:
         return "null"
     if isinstance(value, bool):

@@ -223,7 +223,7 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     assert train(straight, "shared", 600) == 0
     assert train(resumed, "shared", 400) == 0
-    assert train(resumed, "shared", 600, "--resume") == 0
+    assert train(resumed, "shared", 600, "--resume") == 0  # FAST's --hp values, unchanged
     for a, b in zip(weights(straight), weights(resumed), strict=True):
         assert torch.equal(a, b)
     learners = [torch.load(out / "state.pt", weights_only=False)["run"].learner
@@ -289,6 +289,9 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     capsys.readouterr()
     assert train(older, "shared", 400, "--resume") == 2
     assert "--resume: not an egcs-dqn-state/5 training state" in capsys.readouterr().err
+    assert train(out, "shared", 400, "--resume", "--hp", "overlap=false") == 2
+    own = "--hp overlap: --resume continues the run with its own overlap, true (got false)"
+    assert capsys.readouterr().err.strip().endswith(own)
     corrupt = tmp_path / "corrupt"
     shutil.copytree(out, corrupt)
     data = (corrupt / "model.pt").read_bytes()

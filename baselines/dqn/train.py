@@ -20,7 +20,7 @@ import dataclasses
 import difflib
 import functools
 import time
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,7 +53,7 @@ from baselines.policy import (
     make_policy,
     play_days,
 )
-from egcs.config import Config, fail
+from egcs.config import Config, fail, show_value
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS
 from egcs.observations import OBSERVATIONS
@@ -606,8 +606,11 @@ def train(
     out: Path,
     resume: bool = False,
     progress: bool = True,
+    given: Collection[str] = (),
 ) -> Run:
-    """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``."""
+    """Train until ``hp.steps`` building steps; checkpoint every ``hp.eval_every``.
+    ``given``: the hyperparameters the user set; with ``resume`` the run keeps its own,
+    so each of those (``steps`` aside) must equal the run's."""
     hp.check()
     where = "learning the dispatcher (--hp cars)" if hp.cars else "egcs train"
     check_agents(config, where, dispatcher=bool(hp.cars))
@@ -618,6 +621,11 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     run = load_run(out) if resume else Run(config, hp)
     if resume:
+        for key in set(given) - {"steps"}:
+            if getattr(hp, key) != getattr(run.hp, key):
+                own = show_value(getattr(run.hp, key))
+                kept = f"--resume continues the run with its own {key}, {own}"
+                raise fail(f"--hp {key}", kept, getattr(hp, key))
         run.hp = dataclasses.replace(run.hp, steps=hp.steps)  # allow extending a run
     hp = run.hp
     torch.set_num_threads(hp.torch_threads)
