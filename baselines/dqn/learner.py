@@ -145,6 +145,7 @@ class LearnerProcess:
         """Hand the child one gradient step per network in ``batches``; returns at once."""
         if not batches:
             return
+        self.require_idle("update")  # the child may still read the shared batches
         for k, batch in batches.items():
             for key, value in batch.items():
                 self.batches[k][key].copy_(value)
@@ -166,21 +167,25 @@ class LearnerProcess:
 
     def sync(self) -> None:
         """Copy the child's targets and optimizers into ``learner`` (between steps)."""
+        self.require_idle("state")
         self.send("state")
         self.learner.load(copy.deepcopy(self.receive()))  # not the pipe's shared tensors
 
     def start_playing(self, config: Config, make: Callable[[Any], Any], seeds: list[int]) -> None:
         """Have the child play ``make(env)``'s policy on the days ``seeds`` (between
         gradient steps; ``make`` must pickle)."""
+        self.require_idle("play")
         self.send("play", config, make, seeds)
 
     def finish_playing(self) -> list[dict[str, Any]]:
         """The metrics of the days handed over by ``start_playing``."""
         return self.receive()
 
-    def send(self, kind: str, *args: Any) -> None:
+    def require_idle(self, kind: str) -> None:
         if self.started:
-            raise RuntimeError(f"the learner process is busy; {kind} must wait for finish()")
+            raise RuntimeError(f"the learner process is busy: {kind} must wait for finish()")
+
+    def send(self, kind: str, *args: Any) -> None:
         try:
             self.conn.send((kind, args))
         except OSError:
