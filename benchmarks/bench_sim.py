@@ -39,7 +39,6 @@ import numpy as np
 
 import egcs
 from baselines import make_policy, run_episode
-from baselines.dqn.train import PARTS, DQNConfig
 from baselines.naive import NaivePolicy
 from egcs.sim import BuildingView, Simulator
 from egcs.traffic import generate
@@ -113,6 +112,8 @@ def train_run(config: str, steps: int, num_envs: int, *hp: str) -> dict[str, flo
     has started by then), from the loop's own clocks in ``log.csv`` (held-out evaluations
     and checkpoints excluded): building steps per second of the loop, and ms per vector
     step in each part."""
+    from baselines.dqn.train import PARTS  # lazy: the simulator's figures never load torch
+
     with tempfile.TemporaryDirectory() as out:
         values = (f"eval_every={steps // 2}", f"num_envs={num_envs}", *hp)
         hps = [arg for value in values for arg in ("--hp", value)]
@@ -179,6 +180,8 @@ def main() -> None:
                 f" {day['decisions'] / n:14.2f} {obs:16d}",
                 flush=True,
             )
+
+    from baselines.dqn.train import PARTS, DQNConfig
 
     print(f"\negcs train, {args.train_steps} building steps, one run each, its second half:")
     print("building steps per second of the loop, and ms per vector step (one step of")

@@ -50,24 +50,8 @@ class Learner:
         self.optimizers = [
             torch.optim.Adam(q.parameters(), lr=learning_rate, foreach=True) for q in networks
         ]
-        self.learning_rate, self.max_grad_norm = learning_rate, max_grad_norm
-        self.tau, self.margin = tau, margin
+        self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
         self.pending: tuple[dict[int, Batch], float] | None = None
-
-    def hyperparameters(self) -> dict[str, float]:
-        """The constructor's arguments besides the networks."""
-        return {
-            "learning_rate": self.learning_rate,
-            "max_grad_norm": self.max_grad_norm,
-            "tau": self.tau,
-            "margin": self.margin,
-        }
-
-    @property
-    def actors(self) -> list[QNetwork]:
-        """The networks to act with between ``start`` and ``finish``: the online ones,
-        which only ``finish`` changes."""
-        return self.q
 
     def update(self, batches: dict[int, Batch], margin_weight: float) -> tuple[float, float]:
         """One gradient step of network ``k`` on ``batches[k]`` for each key; returns the
@@ -132,10 +116,10 @@ class LearnerProcess:
         self.started = False
         ctx = mp.get_context("spawn")
         self.conn, child = ctx.Pipe()
-        # The child gets copies of the targets and optimizers (pickling would move the
-        # trainer's own into shared memory).
-        own = copy.deepcopy(learner.state())
-        args = (learner.q, own, learner.hyperparameters(), child, self.batches, threads)
+        # The child's learner: the online networks themselves, its own copies of the
+        # targets and optimizers (sending the trainer's would move them to shared memory).
+        online = {id(x): x for q in learner.q for x in (q, *q.parameters(), *q.buffers())}
+        args = (copy.deepcopy(learner, online), child, self.batches, threads)
         self.process = ctx.Process(target=serve, args=args, daemon=True)
         start_without_main(self.process)
         child.close()
@@ -230,22 +214,13 @@ def start_without_main(process: Any) -> None:
         sys.modules["__main__"] = main
 
 
-def serve(
-    networks: list[QNetwork],
-    state: dict[str, list[dict[str, Any]]],
-    hyperparameters: dict[str, float],
-    conn: Any,
-    batches: list[Batch],
-    threads: int,
-) -> None:
+def serve(learner: Learner, conn: Any, batches: list[Batch], threads: int) -> None:
     """The child's loop: gradient steps, state and held-out days on request, until told
     to stop. Ctrl-C is the trainer's to handle: it stops the child."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     from baselines.policy import play_days
 
     torch.set_num_threads(threads)
-    learner = Learner(networks, **hyperparameters)
-    learner.load(state)
     conn.send(("ok", None))
     while True:
         try:

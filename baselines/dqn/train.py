@@ -350,8 +350,9 @@ class Run:
 
     @property
     def networks(self) -> list[QNetwork]:
-        """The networks the cars act with: the learner's, as of its last finished step."""
-        return self.learner.actors if self.remote is None else self.remote.actors
+        """The networks the cars act with, as of the learner's last finished step: its own
+        (only ``finish`` changes them), or the learner process's copies of them."""
+        return self.learner.q if self.remote is None else self.remote.actors
 
     def net_of(self, sub_env: int) -> int:
         """Which network a sub-env (learned agent ``sub_env % n`` of a building copy) uses."""
