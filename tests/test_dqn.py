@@ -228,7 +228,7 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path):
         assert torch.equal(a, b)
     learners = [torch.load(out / "state.pt", weights_only=False)["run"].learner
                 for out in (straight, resumed)]  # fmt: skip
-    assert all(map(torch.equal, *map(learner_tensors, learners)))  # as of the last step
+    assert same_tensors(*map(learner_tensors, learners))  # as of the last step
 
 
 def learner_tensors(learner):
@@ -238,6 +238,11 @@ def learner_tensors(learner):
     for optimizer in learner.optimizers:
         tensors += [v for state in optimizer.state.values() for v in state.values()]
     return tensors
+
+
+def same_tensors(a, b):
+    """Two lists of tensors, equal one for one (and as long)."""
+    return len(a) == len(b) and all(map(torch.equal, a, b))
 
 
 @pytest.mark.parametrize("algo", ["shared", "independent"])
@@ -261,10 +266,10 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
                     run.vector_step(eps=0.5)
             runs[0].remote.sync()
             together, apart = (learner_tensors(run.learner) for run in runs)
-            assert len(together) == len(apart) > 4 * len(runs[0].learner.q)  # Adam has stepped
-            assert all(map(torch.equal, together, apart))
+            assert len(together) > 4 * len(runs[0].learner.q)  # Adam has stepped
+            assert same_tensors(together, apart)
             acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
-            assert all(map(torch.equal, *acting))  # the cars act on the same weights
+            assert same_tensors(*acting)  # the cars act on the same weights
             played = []  # the days the child plays while the trainer plays the first
             start_playing = runs[0].remote.start_playing
             runs[0].remote.start_playing = lambda c, m, seeds: (
