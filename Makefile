@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test test-ray wheel-check run bench learning models lint clean
+.PHONY: install test test-ray compiled test-compiled wheel-check run bench learning models lint clean
 
 install: $(STAMP)
 
@@ -17,6 +17,26 @@ test: install
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2
 	$(MAKE) --no-print-directory wheel-check
+	$(MAKE) --no-print-directory test-compiled
+
+# The optional compiled build (setup.py: the simulator core and the heuristics compiled
+# by mypyc from the same sources), installed, not editable, into a venv of its own. The
+# tests then run against it: the pure-Python source is the reference it must equal.
+VENV_COMPILED := .venv-compiled
+COMPILED_STAMP := $(VENV_COMPILED)/.installed
+
+$(COMPILED_STAMP): pyproject.toml setup.py constraints.txt $(shell git ls-files egcs baselines)
+	test -x $(VENV_COMPILED)/bin/python || $(PYTHON) -m venv $(VENV_COMPILED)
+	EGCS_COMPILE=1 PIP_CONSTRAINT=$(CURDIR)/constraints.txt $(VENV_COMPILED)/bin/python -m pip \
+		install --quiet --disable-pip-version-check '.[dev]'
+	rm -rf build
+	touch $@
+
+compiled: $(COMPILED_STAMP)
+
+# pytest's own script, not `python -m`, so that the checkout's sources stay off sys.path
+test-compiled: compiled
+	EGCS_EXPECT_COMPILED=1 $(VENV_COMPILED)/bin/pytest -n 2 -p no:cacheprovider
 
 # Ray RLlib pins its own gymnasium, so the optional clients (Ray, TorchRL) get a venv of
 # their own.
@@ -63,8 +83,8 @@ run: install
 	$(BIN)/egcs evaluate --config paper --policies naive,collective,eta,dqn:$(RUN_DIR),dqn:paper \
 		--seeds 0:10
 
-bench: install
-	$(BIN)/python benchmarks/bench_sim.py
+bench: install compiled
+	$(BIN)/python benchmarks/bench_sim.py --compiled $(VENV_COMPILED)/bin/python
 	$(BIN)/python benchmarks/validate_uppeak.py
 
 # The README's learning table: the shipped models against the heuristics on held-out days.
@@ -79,4 +99,4 @@ lint: install
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) $(VENV_RAY) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(VENV_RAY) $(VENV_COMPILED) .pytest_cache .ruff_cache .hypothesis

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from mypy_extensions import mypyc_attr
+
 from baselines.policy import assign_registering
 from egcs.masks import obey
 from egcs.routes import OPPOSITE, CarRoute, Stop, committed
@@ -51,6 +53,7 @@ def room(building: BuildingView, car: CarView) -> float:
     return max(0.0, min(by_weight, building.capacity_persons - car.persons))
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class GroupDispatcher:
     """Shared car logic for the group dispatchers; subclasses assign the hall calls."""
 
@@ -63,7 +66,7 @@ class GroupDispatcher:
     plans_calls = False
 
     def __init__(self, env: Any = None, seed: int | None = 0) -> None:
-        self.env = env.unwrapped if env is not None else None
+        self.env: Any = env.unwrapped if env is not None else None
         self.seed = seed
         self.reset(seed)
 
@@ -142,8 +145,7 @@ class GroupDispatcher:
                     break
         return out
 
-    @staticmethod
-    def cost(route: CarRoute, call: Stop) -> float:
+    def cost(self, route: CarRoute, call: Stop) -> float:
         """How expensive it is for the car on ``route`` to serve ``call``."""
         raise NotImplementedError
 
@@ -206,20 +208,24 @@ class GroupDispatcher:
         return Action.IDLE
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class CollectivePolicy(GroupDispatcher):
     """Full collective control with nearest-car assignment of hall calls."""
 
     serves_any_call_ahead = True
 
-    #: Floors the car travels before serving the call along its collective route.
-    cost = staticmethod(CarRoute.floors_to)
+    def cost(self, route: CarRoute, call: Stop) -> float:
+        """Floors the car travels before serving the call along its collective route."""
+        return route.floors_to(call)
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class EtaPolicy(GroupDispatcher):
     """Estimated-time-of-arrival group control (assignments revisited at every decision)."""
 
     plans_calls = True
 
-    #: Seconds until the car could open for the call, stopping first at every stop on
-    #: its route (its riders' and the calls already given it).
-    cost = staticmethod(CarRoute.arrival_s)
+    def cost(self, route: CarRoute, call: Stop) -> float:
+        """Seconds until the car could open for the call, stopping first at every stop on
+        its route (its riders' and the calls already given it)."""
+        return route.arrival_s(call)

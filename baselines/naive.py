@@ -16,12 +16,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from baselines.policy import assign_registering
 from egcs.masks import obey
 from egcs.sim import MOVE, OPEN, Action, BuildingView, CarView, Direction, Phase, served
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class NaivePolicy:
     """The paper's two-phase algorithm, reading the read-only building view."""
 
@@ -29,7 +31,7 @@ class NaivePolicy:
 
     def __init__(self, env: Any = None, seed: int | None = 0) -> None:
         """``env`` is needed by :meth:`act`; :meth:`decide` works on any building view."""
-        self.env = env.unwrapped if env is not None else None
+        self.env: Any = env.unwrapped if env is not None else None
         self.seed = seed
         self.reset(seed)
 

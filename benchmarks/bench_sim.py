@@ -18,7 +18,10 @@ inside each timed run):
   and how a vector step splits between drawing the batch, acting, stepping the
   buildings and learning.
 
-    python benchmarks/bench_sim.py [--runs 5] [--quick] [--only TEXT]
+Every figure of the table is timed with this interpreter's egcs and, with ``--compiled``,
+with the compiled build's too (``make compiled``; setup.py); the rest with this one's.
+
+    python benchmarks/bench_sim.py [--runs 5] [--quick] [--only TEXT] [--compiled PYTHON]
 """
 
 from __future__ import annotations
@@ -127,19 +130,9 @@ def train_run(config: str, steps: int, num_envs: int, *hp: str) -> dict[str, flo
     return {"steps/s": done / sum(seconds.values()), **per_vector_step}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5)
-    parser.add_argument("--quick", action="store_true", help="skip the scaling grid and train")
-    parser.add_argument("--train-steps", type=int, default=20_000)
-    parser.add_argument(
-        "--only", metavar="TEXT", help="only the figures whose name holds TEXT (no grid, no train)"
-    )
-    args = parser.parse_args()
-    runs = args.runs
-    print(f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
-    print(f"medians of {runs} runs (seeds 0..{runs - 1})\n")
-    rows = [
+def table_rows() -> list[tuple[str, Callable[[int], object]]]:
+    """The table's rows: a name and what one timed run does."""
+    return [
         ("egcs simulate heavy_day naive (process)", command("simulate", "--config", "heavy_day")),
         (
             "egcs evaluate office_4car 0:10 (process)",
@@ -158,10 +151,47 @@ def main() -> None:
             through_run_episode("office_4car", TOWER, "eta", MORNING_PEAK),
         ),
     ]
-    print(f"{'figure':<44} {'wall s':>8}")
-    for name, run in rows:
+
+
+def compiled_s(python: str, name: str, runs: int) -> float:
+    """The median of figure ``name`` measured by ``python``, an interpreter whose egcs is
+    the compiled build (``make compiled``)."""
+    args = [python, __file__, "--runs", str(runs), "--figure", name]
+    return float(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--quick", action="store_true", help="skip the scaling grid and train")
+    parser.add_argument("--train-steps", type=int, default=20_000)
+    parser.add_argument(
+        "--only", metavar="TEXT", help="only the figures whose name holds TEXT (no grid, no train)"
+    )
+    parser.add_argument(
+        "--compiled",
+        metavar="PYTHON",
+        help="also time every figure with this interpreter's egcs, the compiled build",
+    )
+    parser.add_argument("--figure", help=argparse.SUPPRESS)  # one figure's median, alone
+    args = parser.parse_args()
+    runs = args.runs
+    if args.figure is not None:
+        if not egcs.compiled:
+            parser.exit(2, f"error: --compiled: this egcs is not compiled ({sys.executable})\n")
+        print(median_s(dict(table_rows())[args.figure], runs))
+        return
+    print(f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print(f"medians of {runs} runs (seeds 0..{runs - 1})\n")
+    build = "compiled" if egcs.compiled else "Python"
+    header = f"{'figure':<44} {build + ' s':>10}"
+    print(header + (f" {'compiled s':>10}" if args.compiled else ""))
+    for name, run in table_rows():
         if args.only is None or args.only in name:
-            print(f"{name:<44} {median_s(run, runs):8.3f}", flush=True)
+            line = f"{name:<44} {median_s(run, runs):10.3f}"
+            if args.compiled:
+                line += f" {compiled_s(args.compiled, name, runs):10.3f}"
+            print(line, flush=True)
     if args.quick or args.only is not None:
         return
 

@@ -5,12 +5,17 @@ env = egcs.parallel_env(config="paper")      # bundled name, YAML path or Config
 obs, infos = env.reset(seed=0)
 """
 
+from egcs import sim as _sim
 from egcs.config import Config, ConfigError, load_config
 from egcs.env import ElevatorEnv, env, parallel_env
 from egcs.sim import Action, Direction, Simulator
 from egcs.traffic import Passengers
 
 __version__ = "0.1.0"
+
+#: Whether this install runs the simulator core compiled by mypyc (``EGCS_COMPILE=1``
+#: at install; see setup.py) rather than its Python source.
+compiled = not _sim.__file__.endswith(".py")
 
 __all__ = [
     "Action",
@@ -20,6 +25,7 @@ __all__ = [
     "ElevatorEnv",
     "Passengers",
     "Simulator",
+    "compiled",
     "env",
     "load_config",
     "parallel_env",

@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from egcs.config import Config
 from egcs.kinematics import Kinematics
@@ -35,6 +36,7 @@ J_PER_KWH = 3.6e6
 DAY_S = 86400.0
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class EnergyModel:
     """The energy of runs, door cycles and standby for one building's cars (joules)."""
 
@@ -53,6 +55,7 @@ class EnergyModel:
         if self.accel is None:
             self.speed = config.building.floor_height_m / car.floor_time_s
         else:
+            assert car.speed_mps is not None  # a trapezoid config gives it
             self.speed = car.speed_mps
 
     def per_metre_j(self, load_kg: float, sense: int, accel: float) -> float:

@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
+from mypy_extensions import mypyc_attr
+
 from egcs.config import Config
 
 #: A phase of a run: ``(from_s, to_s, accel along the motion, speed at from_s)``.
@@ -30,6 +32,7 @@ class Kinematics(Protocol):
     def phases(self, start_s: float, n: int | None) -> list[Phase]: ...
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class ConstantKinematics:
     """The paper's model: every floor takes ``floor_time_s``; stopping costs nothing extra."""
 
@@ -52,6 +55,7 @@ class ConstantKinematics:
         return [(start_s, end, 0.0, self.speed_mps)]
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class TrapezoidKinematics:
     """Rated speed ``v`` (m/s), acceleration and braking ``a`` (m/s²), floor height ``h`` (m).
 
@@ -110,4 +114,5 @@ def make_kinematics(config: Config) -> Kinematics:
     car = config.car
     if car.kinematics == "constant":
         return ConstantKinematics(car.floor_time_s, config.building.floor_height_m)
+    assert car.speed_mps is not None and car.accel_mps2 is not None
     return TrapezoidKinematics(car.speed_mps, car.accel_mps2, config.building.floor_height_m)

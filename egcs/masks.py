@@ -23,6 +23,7 @@ assigned to this car).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any, cast
 
 from egcs.sim import MOVE, OPEN, Action, Direction, Phase, Simulator, served
 
@@ -60,7 +61,7 @@ def constrained_mask(sim: Simulator, index: int) -> Mask:
             allowed[MOVE[car.motion]] = True
         else:
             allowed[Action.IDLE] = allowed[Action.UP] = allowed[Action.DOWN] = True
-    mask = tuple(a and b for a, b in zip(allowed, legal, strict=True))
+    mask = cast(Mask, tuple(a and b for a, b in zip(allowed, legal, strict=True)))
     return mask if any(mask) else legal
 
 
@@ -85,7 +86,7 @@ MASKS = {"legal": legal_mask, "constrained": constrained_mask}
 FALLBACK = (Action.UP, Action.DOWN, Action.OPEN_UP, Action.OPEN_DOWN, Action.IDLE)
 
 
-def obey(action: int, mask: Sequence[int] | None) -> int:
+def obey(action: int, mask: Sequence[Any] | None) -> int:
     """``action`` if ``mask`` allows it (or there is no mask), else the first allowed
     action of :data:`FALLBACK`: a rule-based dispatcher on a ``constrained`` env moves on
     where the constraints refuse its IDLE or its stop."""

@@ -12,6 +12,8 @@ from bisect import bisect_left
 from collections.abc import Callable, Iterable
 from typing import NamedTuple
 
+from mypy_extensions import mypyc_attr
+
 from egcs.sim import BuildingView, CarView, Direction, Phase
 
 OPPOSITE = {Direction.UP: Direction.DOWN, Direction.DOWN: Direction.UP}
@@ -74,6 +76,7 @@ class _Sweep(NamedTuple):
     floors: list[int]  # travelled before getting there
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class CarRoute:
     """A car's collective route through a set of stops that can grow: first everything
     ahead it can serve on the way, then the opposite sweep, then the rest (a car with no

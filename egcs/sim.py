@@ -21,7 +21,9 @@ import math
 import operator
 from enum import IntEnum
 from itertools import compress
-from typing import NamedTuple
+from typing import Any, NamedTuple
+
+from mypy_extensions import mypyc_attr
 
 from egcs.config import Config
 from egcs.energy import J_PER_KWH, EnergyModel
@@ -103,6 +105,7 @@ SIGN = (0, 1, -1)
 NOMINAL_PASSENGER_KG = 75.0
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class Car:
     """One car: position, motion, doors, indicator, riders, car-call buttons, load, and (in
     destination mode) the passengers assigned to it who still wait."""
@@ -155,6 +158,7 @@ class Car:
         self.pickups: list[list[int]] = [[], [0] * (floors + 1), [0] * (floors + 1)]
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class Simulator:
     """A building of identical cars serving one passenger stream.
 
@@ -288,11 +292,11 @@ class Simulator:
         """Every passenger of the stream has arrived and been delivered or has abandoned."""
         return self.n_finished == self.n_passengers
 
-    def hall_call(self, floor: int, direction: Direction) -> bool:
+    def hall_call(self, floor: int, direction: int) -> bool:
         """Whether the hall button for ``direction`` is lit at ``floor``."""
         return bool(self.queues[direction][floor])
 
-    def waiting_for(self, index: int, floor: int, direction: Direction) -> int:
+    def waiting_for(self, index: int, floor: int, direction: int) -> int:
         """How many car ``index`` could take at ``floor`` going ``direction``: everyone
         waiting there, or under destination control those assigned to it."""
         if self.destination_control:
@@ -564,9 +568,9 @@ class Simulator:
             if t == t_arrival:
                 self._next_arrival += 1
                 self._clock(t)
-                self._arrive(pid)
+                registering = self._arrive(pid)
                 self.events += 1
-                if self.registering is not None:
+                if registering:
                     return self.time - start  # the dispatcher decides now
                 continue
             _, _, kind, a, token = heapq.heappop(queue)
@@ -619,6 +623,7 @@ class Simulator:
     def _integrals(self, u: float, v: float) -> tuple[float, float]:
         """∫_u^v e^(-βx) dx and ∫_u^v x e^(-βx) dx."""
         b = self._beta
+        assert b is not None
         eu, ev = math.exp(-b * u), math.exp(-b * v)
         return (eu - ev) / b, ((u + 1.0 / b) * eu - (v + 1.0 / b) * ev) / b
 
@@ -682,7 +687,8 @@ class Simulator:
             self.n_deciding += self.n_asleep
             self.n_asleep = 0
 
-    def _arrive(self, pid: int) -> None:
+    def _arrive(self, pid: int) -> bool:
+        """Passenger ``pid`` arrives; return whether they await the dispatcher agent."""
         self.status[pid] = _WAITING
         self.n_waiting += 1
         self._waiting_arrival_sum += self.arrival_s[pid]
@@ -690,9 +696,12 @@ class Simulator:
             self._register(pid, None)
         elif self._assigner is None:
             self.registering = pid  # advance returns: the dispatcher agent assigns
+            return True
         else:
+            assert self._view is not None
             car = self._assigner(self._view, self.origin[pid], self.destination[pid])
             self._register(pid, car)
+        return False
 
     def assign(self, index: int) -> None:
         """``assigner: agent``: give the passenger who is registering (:attr:`registering`)
@@ -774,7 +783,7 @@ class Simulator:
             self.trace.append((self.time, car.index, car.floor, what, who))
 
 
-def call_age_s(sim: Simulator, floor: int, direction: Direction) -> float:
+def call_age_s(sim: Simulator, floor: int, direction: int) -> float:
     """How long a hall call has waited, as ``env.hall_sensing`` lets the group know it: the
     oldest waiter's wait (``counts``) or the time since registration (``buttons``)."""
     queue = sim.queues[direction][floor]
@@ -785,7 +794,7 @@ def call_age_s(sim: Simulator, floor: int, direction: Direction) -> float:
     return sim.time - sim.call_s[direction][floor]
 
 
-def integer(value: object) -> int:
+def integer(value: Any) -> int:
     """``value`` as an int if it is an integer (a Python or NumPy integer, or a 0-d integer
     array; not a bool), else -1: what ``Discrete(n).contains`` would take."""
     if type(value) is int:  # the common case, first
@@ -801,7 +810,7 @@ def integer(value: object) -> int:
 class CarView(NamedTuple):
     """A read-only picture of one car (floors 1..F, kg)."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the car's index shadows tuple.index
     floor: int  # at rest: its floor; moving: the floor of its latest decision point
     phase: Phase
     motion: Direction
@@ -813,6 +822,7 @@ class CarView(NamedTuple):
     busy_until_s: float
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class BuildingView:
     """A read-only view of a running simulator, for heuristic dispatchers.
 
@@ -866,7 +876,7 @@ class BuildingView:
         """How many riders car ``index`` carries (cheaper than :meth:`car`)."""
         return len(self._sim.cars[index].riders)
 
-    def hall_call(self, floor: int, direction: Direction) -> bool:
+    def hall_call(self, floor: int, direction: int) -> bool:
         return self._sim.hall_call(floor, direction)
 
     def hall_calls(self) -> list[tuple[int, Direction]]:
@@ -888,7 +898,7 @@ class BuildingView:
         pickups = self._sim.cars[index].pickups
         return [(f, d) for d in (_UP, _DOWN) for f, n in enumerate(pickups[d]) if n]
 
-    def call_for(self, index: int, floor: int, direction: Direction) -> bool:
+    def call_for(self, index: int, floor: int, direction: int) -> bool:
         """Whether car ``index`` may serve a call at ``floor`` going ``direction`` (one of
         :meth:`calls_for`)."""
         return self._sim.waiting_for(index, floor, direction) > 0
@@ -909,7 +919,7 @@ class BuildingView:
         """How many of car ``index``'s riders are bound for each floor (index 1..F)."""
         return list(self._sim.cars[index].calls)
 
-    def waiting(self, floor: int, direction: Direction) -> int:
+    def waiting(self, floor: int, direction: int) -> int:
         """How many wait at this call (``hall_sensing: counts`` only)."""
         if self.hall_sensing != "counts":
             raise ValueError(
@@ -918,7 +928,7 @@ class BuildingView:
             )
         return len(self._sim.queues[direction][floor])
 
-    def call_age_s(self, floor: int, direction: Direction) -> float:
+    def call_age_s(self, floor: int, direction: int) -> float:
         """How long this call has waited (0 if the button is dark): with ``counts`` the
         oldest waiter's wait, with ``buttons`` the time since the button was registered."""
         return call_age_s(self._sim, floor, direction)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import ast
+import importlib
 import math
+import os
 import random
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +16,24 @@ from egcs.config import Config, load_config
 from egcs.metrics import records
 from egcs.sim import Direction, Phase, Simulator, Status
 from egcs.traffic import Passengers
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """With ``EGCS_EXPECT_COMPILED=1`` (``make test-compiled``) the suite runs against the
+    compiled build: refuse to run it on any of setup.py's CORE modules in Python."""
+    if os.environ.get("EGCS_EXPECT_COMPILED") != "1":
+        return
+    setup = ast.parse(Path(__file__).parents[1].joinpath("setup.py").read_text())
+    core = next(
+        ast.literal_eval(node.value)
+        for node in setup.body
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "CORE"
+    )
+    modules = [path.removesuffix(".py").replace("/", ".") for path in core]
+    in_python = [m for m in modules if importlib.import_module(m).__file__.endswith(".py")]
+    if in_python:
+        pytest.exit(f"EGCS_EXPECT_COMPILED=1, but in Python: {', '.join(in_python)}", 1)
+
 
 T0 = 27100.0  # a passenger arrival instant away from the idle wake-up grid
 

@@ -6,9 +6,11 @@ import pytest
 from conftest import recount
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_regression import digest
 
 import egcs
 from baselines import make_policy, run_episode
+from baselines.group import CollectivePolicy
 from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed, heading, origin
 from egcs.sim import Action, CarView, Direction, Phase
 
@@ -251,3 +253,23 @@ def test_eta_waits_less_than_naive_on_office_4car():
     naive = results["policies"]["naive"]["mean"]["mean_wait_s"]
     eta = results["policies"]["eta"]["mean"]["mean_wait_s"]
     assert eta < naive
+
+
+def test_a_dispatcher_of_ones_own_can_subclass_a_heuristic():
+    """A Python subclass of ``collective`` (compiled or not) has its override called at
+    every car decision, and playing its parent's logic it plays its parent's day."""
+    class Counted(CollectivePolicy):
+        steered = 0
+
+        def steer(self, building, car):
+            self.steered += 1
+            return super().steer(building, car)
+
+    days = []
+    for policy in (CollectivePolicy, Counted):
+        env = egcs.parallel_env("paper")
+        dispatcher = policy(env)
+        metrics = run_episode(env, dispatcher, seed=0)
+        days.append(digest(env.sim))
+    assert days[0] == days[1]
+    assert dispatcher.steered == metrics["decisions"] > 1000

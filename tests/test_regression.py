@@ -4,7 +4,9 @@ simulator, env or dispatcher must reproduce them bit for bit."""
 
 from __future__ import annotations
 
+import copy
 import hashlib
+import pickle
 
 import pytest
 
@@ -82,6 +84,29 @@ def test_dispatch_plays_the_episode_step_plays(policy, mask):
             runs.append((metrics, env.steps, digest(env.sim), env.agents))
         assert runs[0] == runs[1]
         assert runs[0][0]["passengers"] > 0
+
+
+@pytest.mark.parametrize(
+    "config, policy, start",
+    [("office_4car", "eta", 28800.0), ("paper", "naive", 28800.0), ("up_peak_dcs", "eta", 31000.0)],
+)
+def test_a_day_copied_half_way_plays_on_as_the_original(config, policy, start):
+    """The env (its simulator, kinematics, energy model and views) and the policy pickle
+    and deep-copy mid-day, as the trainer's saved state needs, in Python and in the
+    compiled build alike; each copy then plays on to the original's records."""
+    env = egcs.parallel_env(config)
+    dispatcher = make_policy(policy, env, seed=0)
+    obs, infos = env.reset(seed=0, options={"start_s": start, "end_s": start + 1800.0})
+    for _ in range(100):
+        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    assert env.agents and env.sim.n_finished  # half way: some done, more to come
+    day = (env, dispatcher, obs, infos)
+    ends = []
+    for env, dispatcher, obs, infos in (day, pickle.loads(pickle.dumps(day)), copy.deepcopy(day)):
+        while env.agents:
+            obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+        ends.append((digest(env.sim), repr(env.metrics()), env.steps))
+    assert ends[1] == ends[0] and ends[2] == ends[0]
 
 
 #: sha256 (first 16 hex digits) of every observation and action mask, agent by agent,
