@@ -258,6 +258,7 @@ def test_eta_waits_less_than_naive_on_office_4car():
 def test_a_dispatcher_of_ones_own_can_subclass_a_heuristic():
     """A Python subclass of ``collective`` (compiled or not) has its override called at
     every car decision, and playing its parent's logic it plays its parent's day."""
+
     class Counted(CollectivePolicy):
         steered = 0
 
