@@ -6,8 +6,9 @@ import os
 
 from setuptools import setup
 
-#: The modules compiled: the event-driven simulator and what it calls at every event, and
-#: the dispatchers that decide from the building itself.
+#: The modules compiled: the event-driven simulator and what it calls at every event, the
+#: observations a learner reads at every step, and the dispatchers that decide from the
+#: building itself.
 CORE = [
     "egcs/sim.py",
     "egcs/kinematics.py",
@@ -15,6 +16,7 @@ CORE = [
     "egcs/routes.py",
     "egcs/masks.py",
     "egcs/assign.py",
+    "egcs/observations.py",
     "baselines/naive.py",
     "baselines/group.py",
 ]

@@ -50,6 +50,7 @@ from collections.abc import Iterable
 
 import numpy as np
 from gymnasium import spaces
+from mypy_extensions import mypyc_attr
 
 from egcs.assign import etd_estimates
 from egcs.config import Config
@@ -111,6 +112,7 @@ def clock(sim: Simulator) -> list[float]:
     return [math.sin(angle), math.cos(angle)]
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class PaperObservation:
     """The seed paper's ``[capacity, load, floor] + car buttons + up + down`` encoding."""
 
@@ -146,15 +148,25 @@ class PaperObservation:
         return list(out)
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class GroupObservation:
     """Normalised per-car features plus what a car needs to cooperate (see module doc)."""
 
-    OWN = ("position", "indicator_up", "indicator_down", "moving_up", "moving_down")
-    OWN += ("doors_open", "doors_left", "load", "deciding")
+    OWN: tuple[str, ...] = (
+        "position",
+        "indicator_up",
+        "indicator_down",
+        "moving_up",
+        "moving_down",
+        "doors_open",
+        "doors_left",
+        "load",
+        "deciding",
+    )
 
     def __init__(self, config: Config) -> None:
         floors, n = config.building.floors, config.building.cars
-        halls = ("hall_up", "hall_down", "hall_up_age", "hall_down_age")
+        halls: tuple[str, ...] = ("hall_up", "hall_down", "hall_up_age", "hall_down_age")
         self.counts = config.env.hall_sensing == "counts"
         if self.counts:
             halls += ("hall_up_count", "hall_down_count")
@@ -228,6 +240,7 @@ class GroupObservation:
         return list(out)
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class GlobalState:
     """The whole building for centralised learners: every car's own ``group`` features
     and car buttons, then the hall features (as ``env.hall_sensing`` reveals them) and the
@@ -249,6 +262,7 @@ class GlobalState:
         return state
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class DispatcherObservation:
     """What the ``dispatcher`` agent sees (destination control, ``assigner: agent``): the
     registering passenger, ``(origin - 1) / (F - 1)``, ``(destination - 1) / (F - 1)`` and

@@ -11,6 +11,7 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import egcs
 from baselines import RandomPolicy
+from egcs.observations import GroupObservation
 from egcs.sim import Action
 
 SMALL_DAY = {"traffic.profile": "uniform", "traffic.rate_per_s": 0.05, "traffic.duration_s": 600}
@@ -101,6 +102,35 @@ def test_spaces_are_cached_and_shared():
     assert env.action_space("car_0") == gymnasium.spaces.Discrete(5)
     mask = env.observation_space("car_0")["action_mask"]
     assert mask.shape == (5,) and mask.dtype == np.int8
+
+
+def test_an_observation_of_ones_own_can_subclass_a_bundled_one():
+    """``observation=`` takes a class. A Python subclass of ``GroupObservation`` (in the
+    compiled build too) is asked at the reset and at every step, and overriding one part
+    it changes that part alone."""
+
+    class HallsOnly(GroupObservation):
+        asked = 0
+
+        def cars(self, sim):
+            self.asked += 1
+            return np.zeros_like(super().cars(sim))
+
+    runs = []
+    for observation in ("group", HallsOnly):
+        env = egcs.parallel_env("office_4car", observation=observation)
+        obs, _ = env.reset(seed=0, options={"start_s": 28800.0, "end_s": 29100.0})
+        policy, seen = RandomPolicy(env, seed=0), []
+        while env.agents:
+            seen.append(np.stack([o["observation"] for o in obs.values()]))
+            obs, *_ = env.step(policy.act(obs, {}))
+        runs.append(np.stack(seen))
+    own, hall = env.observe.own, env.observe.hall  # [own:hall] the halls, [-2:] the clock
+    assert env.observe.asked == len(seen) + 1 > 50  # at the reset and after every step
+    cars = np.r_[:own, hall : runs[0].shape[-1] - 2]  # each car's own block, then the others'
+    assert (runs[1][..., cars] == 0).all() and runs[0][..., cars].any()
+    shared = np.r_[own:hall, -2, -1]
+    assert (runs[1][..., shared] == runs[0][..., shared]).all()
 
 
 def test_paper_observation_is_the_papers_encoding():
