@@ -21,7 +21,7 @@ import math
 import operator
 from enum import IntEnum
 from itertools import compress
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, SupportsIndex
 
 from mypy_extensions import mypyc_attr
 
@@ -361,21 +361,21 @@ class Simulator:
 
     # --- taking decisions -----------------------------------------------------------
 
-    def act(self, index: int, action: int) -> None:
-        """Apply ``action`` to car ``index``, which must be at a decision point and allowed
-        it by :meth:`legal`; anything else raises ``ValueError``."""
-        n = len(self.cars)
-        if not 0 <= integer(index) < n:
+    def act(self, index: SupportsIndex, action: SupportsIndex) -> None:
+        """Apply ``action`` to car ``index`` (integers, Python or NumPy), which must be at a
+        decision point and allowed it by :meth:`legal`; anything else raises ``ValueError``."""
+        n, i, a = len(self.cars), integer(index), integer(action)
+        if not 0 <= i < n:
             raise ValueError(f"act: car must be an index in 0..{n - 1} (got {index!r})")
-        car = self.cars[index]
-        if not 0 <= integer(action) < len(Action):
+        car = self.cars[i]
+        if not 0 <= a < len(Action):
             raise ValueError(f"act: action must be an integer in 0..4 (got {action!r})")
         if not car.deciding:
-            raise ValueError(f"act: car {index} is not at a decision point (got {action!r})")
-        if not self.legal(index)[action]:
-            name = Action(action).name
-            raise ValueError(f"act: {name} is not allowed for car {index} now (got {action!r})")
-        self.apply(index, action)
+            raise ValueError(f"act: car {i} is not at a decision point (got {action!r})")
+        if not self.legal(i)[a]:
+            name = Action(a).name
+            raise ValueError(f"act: {name} is not allowed for car {i} now (got {action!r})")
+        self.apply(i, a)
 
     def apply(self, index: int, action: int) -> None:
         """:meth:`act` without its checks, for a caller that has made them (the env checks
@@ -703,16 +703,16 @@ class Simulator:
             self._register(pid, car)
         return False
 
-    def assign(self, index: int) -> None:
+    def assign(self, index: SupportsIndex) -> None:
         """``assigner: agent``: give the passenger who is registering (:attr:`registering`)
-        car ``index``, at once and for good."""
-        pid, n = self.registering, len(self.cars)
+        car ``index`` (an integer, Python or NumPy), at once and for good."""
+        pid, n, i = self.registering, len(self.cars), integer(index)
         if pid is None:
             raise ValueError(f"assign: no passenger is registering now (got car {index!r})")
-        if not 0 <= integer(index) < n:
+        if not 0 <= i < n:
             raise ValueError(f"assign: car must be an index in 0..{n - 1} (got {index!r})")
         self.registering = None
-        self._register(pid, int(index), wake=False)
+        self._register(pid, i, wake=False)
         # idle cars wake once every registration of this instant is assigned, as they
         # would under a heuristic assigner (a decision step per instant, not per arrival)
         self._wake_when_time_moves = True

@@ -16,7 +16,7 @@ from baselines import make_policy, run_episode
 from baselines.evaluate import beats_threshold, summarise
 from egcs.config import CONFIG_DIR, ConfigError, bundled_configs
 from egcs.metrics import METRIC_KEYS, records
-from egcs.sim import Action, Simulator
+from egcs.sim import Action, Direction, Simulator
 from egcs.traffic import Passengers, generate
 
 
@@ -184,6 +184,19 @@ def test_simulator_act_validates_like_the_env(paper):
     assert sim.cars[0].floor == 8
     with pytest.raises(ValueError, match="UP is not allowed"):
         sim.act(0, Action.UP)  # past the top floor
+
+
+@pytest.mark.parametrize("good", [Action.UP, 3, np.int64(3), np.int8(3), np.array(3)])
+def test_simulator_act_takes_any_integer(paper, good):
+    """As ``step`` does, in the compiled build too (which checks the declared types)."""
+    sim = Simulator(paper, Passengers.from_rows([(27000.0, 1, 8, 80.0)]))
+    sim.advance(paper.env.end_s)
+    sim.act(np.int64(0), good)
+    assert sim.cars[0].motion == Direction.UP
+    with pytest.raises(ValueError, match=r"act: car must be an index in 0..0 \(got '0'\)"):
+        sim.act("0", good)
+    with pytest.raises(ValueError, match=r"act: action must be an integer in 0..4 \(got 3.0\)"):
+        sim.act(0, 3.0)
 
 
 @pytest.mark.parametrize("bad", [3.0, True, np.float32(3), np.bool_(True), np.array([3]), "3"])
