@@ -25,7 +25,8 @@ test: install
 VENV_COMPILED := .venv-compiled
 COMPILED_STAMP := $(VENV_COMPILED)/.installed
 
-$(COMPILED_STAMP): pyproject.toml setup.py constraints.txt $(shell git ls-files egcs baselines)
+$(COMPILED_STAMP): pyproject.toml setup.py _build/backend.py MANIFEST.in constraints.txt \
+		$(shell git ls-files egcs baselines)
 	test -x $(VENV_COMPILED)/bin/python || $(PYTHON) -m venv $(VENV_COMPILED)
 	EGCS_COMPILE=1 PIP_CONSTRAINT=$(CURDIR)/constraints.txt $(VENV_COMPILED)/bin/python -m pip \
 		install --quiet --disable-pip-version-check '.[dev]'

@@ -27,7 +27,7 @@ that car left with.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 from mypy_extensions import mypyc_attr
 
@@ -57,13 +57,13 @@ def room(building: BuildingView, car: CarView) -> float:
 class GroupDispatcher:
     """Shared car logic for the group dispatchers; subclasses assign the hall calls."""
 
-    needs_observations = False  # the building view and the masks are enough
+    needs_observations: ClassVar[bool] = False  # the building view and the masks are enough
 
     #: Whether a car also stops for hall calls assigned to other cars on its way.
-    serves_any_call_ahead = False
+    serves_any_call_ahead: ClassVar[bool] = False
     #: Whether a car's cost counts the calls given it before in the same round (its
     #: route grows with each), or only its riders' stops.
-    plans_calls = False
+    plans_calls: ClassVar[bool] = False
 
     def __init__(self, env: Any = None, seed: int | None = 0) -> None:
         self.env: Any = env.unwrapped if env is not None else None
@@ -212,7 +212,7 @@ class GroupDispatcher:
 class CollectivePolicy(GroupDispatcher):
     """Full collective control with nearest-car assignment of hall calls."""
 
-    serves_any_call_ahead = True
+    serves_any_call_ahead: ClassVar[bool] = True
 
     def cost(self, route: CarRoute, call: Stop) -> float:
         """Floors the car travels before serving the call along its collective route."""
@@ -223,7 +223,7 @@ class CollectivePolicy(GroupDispatcher):
 class EtaPolicy(GroupDispatcher):
     """Estimated-time-of-arrival group control (assignments revisited at every decision)."""
 
-    plans_calls = True
+    plans_calls: ClassVar[bool] = True
 
     def cost(self, route: CarRoute, call: Stop) -> float:
         """Seconds until the car could open for the call, stopping first at every stop on

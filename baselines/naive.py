@@ -13,7 +13,7 @@ fits: a dispatcher cannot weigh the people in the hall.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from mypy_extensions import mypyc_attr
@@ -27,7 +27,7 @@ from egcs.sim import MOVE, OPEN, Action, BuildingView, CarView, Direction, Phase
 class NaivePolicy:
     """The paper's two-phase algorithm, reading the read-only building view."""
 
-    needs_observations = False  # the building view and the masks are enough
+    needs_observations: ClassVar[bool] = False  # the building view and the masks are enough
 
     def __init__(self, env: Any = None, seed: int | None = 0) -> None:
         """``env`` is needed by :meth:`act`; :meth:`decide` works on any building view."""

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -152,7 +153,7 @@ class PaperObservation:
 class GroupObservation:
     """Normalised per-car features plus what a car needs to cooperate (see module doc)."""
 
-    OWN: tuple[str, ...] = (
+    OWN: ClassVar[tuple[str, ...]] = (
         "position",
         "indicator_up",
         "indicator_down",

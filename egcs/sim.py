@@ -105,33 +105,37 @@ SIGN = (0, 1, -1)
 NOMINAL_PASSENGER_KG = 75.0
 
 
+#: A car's attributes: its ``__slots__``, and what it pickles.
+CAR_ATTRIBUTES = (
+    "index",
+    "floor",
+    "phase",
+    "motion",
+    "direction",
+    "last_run",
+    "deciding",
+    "asleep",
+    "riders",
+    "calls",
+    "load_kg",
+    "run_start_s",
+    "run_from",
+    "run_floors",
+    "open_on_arrival",
+    "busy_until_s",
+    "token",
+    "energy_j",
+    "doors_since_s",
+    "pickups",
+)
+
+
 @mypyc_attr(allow_interpreted_subclasses=True)
 class Car:
     """One car: position, motion, doors, indicator, riders, car-call buttons, load, and (in
     destination mode) the passengers assigned to it who still wait."""
 
-    __slots__ = (
-        "index",
-        "floor",
-        "phase",
-        "motion",
-        "direction",
-        "last_run",
-        "deciding",
-        "asleep",
-        "riders",
-        "calls",
-        "load_kg",
-        "run_start_s",
-        "run_from",
-        "run_floors",
-        "open_on_arrival",
-        "busy_until_s",
-        "token",
-        "energy_j",
-        "doors_since_s",
-        "pickups",
-    )
+    __slots__ = CAR_ATTRIBUTES
 
     def __init__(self, index: int, floor: int, floors: int) -> None:
         self.index = index
@@ -156,6 +160,15 @@ class Car:
         #: destination control: pickups[direction][floor] = passengers assigned to this car
         #: waiting there (index 1..F)
         self.pickups: list[list[int]] = [[], [0] * (floors + 1), [0] * (floors + 1)]
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled as a dict of its slots, as the compiled build pickles it, so that a
+        saved simulator loads in either build."""
+        return {name: getattr(self, name) for name in CAR_ATTRIBUTES}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        for name, value in state.items():
+            setattr(self, name, value)
 
 
 @mypyc_attr(allow_interpreted_subclasses=True)

@@ -19,10 +19,9 @@ from egcs.traffic import Passengers
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """With ``EGCS_EXPECT_COMPILED=1`` (``make test-compiled``) the suite runs against the
-    compiled build: refuse to run it on any of setup.py's CORE modules in Python."""
-    if os.environ.get("EGCS_EXPECT_COMPILED") != "1":
-        return
+    """The suite runs on one build: with ``EGCS_EXPECT_COMPILED=1`` (``make
+    test-compiled``) every module of setup.py's CORE compiled, else every one from its
+    Python source (the reference). Refuse to run on a mix or on the other build."""
     setup = ast.parse(Path(__file__).parents[1].joinpath("setup.py").read_text())
     core = next(
         ast.literal_eval(node.value)
@@ -30,9 +29,11 @@ def pytest_configure(config: pytest.Config) -> None:
         if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "CORE"
     )
     modules = [path.removesuffix(".py").replace("/", ".") for path in core]
-    in_python = [m for m in modules if importlib.import_module(m).__file__.endswith(".py")]
-    if in_python:
-        pytest.exit(f"EGCS_EXPECT_COMPILED=1, but in Python: {', '.join(in_python)}", 1)
+    compiled = os.environ.get("EGCS_EXPECT_COMPILED") == "1"
+    wrong = [m for m in modules if importlib.import_module(m).__file__.endswith(".py") == compiled]
+    if wrong:
+        expected = "compiled" if compiled else "the Python source"
+        pytest.exit(f"the tests expect {expected}, but not in: {', '.join(wrong)}", 1)
 
 
 T0 = 27100.0  # a passenger arrival instant away from the idle wake-up grid

@@ -10,7 +10,7 @@ from test_regression import digest
 
 import egcs
 from baselines import make_policy, run_episode
-from baselines.group import CollectivePolicy
+from baselines.group import CollectivePolicy, EtaPolicy, GroupDispatcher
 from egcs.routes import MOVERS_PER_STOP, CarRoute, Stop, committed, heading, origin
 from egcs.sim import Action, CarView, Direction, Phase
 
@@ -274,3 +274,21 @@ def test_a_dispatcher_of_ones_own_can_subclass_a_heuristic():
         days.append(digest(env.sim))
     assert days[0] == days[1]
     assert dispatcher.steered == metrics["decisions"] > 1000
+
+
+def test_a_subclass_sets_the_car_logic_by_its_class_attributes():
+    """``GroupDispatcher``'s switches are class attributes that a Python subclass sets (in
+    the compiled build too): planned calls and estimated arrivals make it ``eta``."""
+
+    class MyEta(GroupDispatcher):
+        plans_calls = True
+
+        def cost(self, route, call):
+            return route.arrival_s(call)
+
+    days = []
+    for policy in (EtaPolicy, MyEta, CollectivePolicy):
+        env = egcs.parallel_env("office_4car")
+        run_episode(env, policy(env), seed=0, options={"start_s": 43200.0, "end_s": 45000.0})
+        days.append(digest(env.sim))
+    assert days[0] == days[1] != days[2]

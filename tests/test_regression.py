@@ -13,6 +13,7 @@ import pytest
 import egcs
 from baselines import make_policy, run_episode
 from egcs.metrics import records
+from egcs.sim import CAR_ATTRIBUTES
 
 #: sha256 of the records (every field's repr, in passenger order), first 16 hex digits,
 #: seed 0, keyed by (config, policy, override or ""): naive and eta computed on main at
@@ -107,6 +108,17 @@ def test_a_day_copied_half_way_plays_on_as_the_original(config, policy, start):
             obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
         ends.append((digest(env.sim), repr(env.metrics()), env.steps))
     assert ends[1] == ends[0] and ends[2] == ends[0]
+
+
+def test_a_car_pickles_as_a_dict_of_its_slots():
+    """A car's pickled state is the same in Python and in the compiled build, a dict of
+    every slot, so that a training state saved by one build resumes in the other."""
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0)
+    car = env.sim.cars[0]
+    state = car.__reduce_ex__(2)[2]
+    assert isinstance(state, dict) and sorted(state) == sorted(CAR_ATTRIBUTES)
+    assert pickle.loads(pickle.dumps(car)).__getstate__() == state
 
 
 #: sha256 (first 16 hex digits) of every observation and action mask, agent by agent,
