@@ -277,7 +277,7 @@ class Simulator:
         self.discounted_waiting_person_s = 0.0
         self.discounted_squared_wait_s2 = 0.0
         self.discounted_energy_j = 0.0  # only with env.energy_weight_s_per_kwh > 0
-        self._beta: float | None = None  # -ln γ per second, once discounting is asked for
+        self._beta = 0.0  # -ln γ per second once discounting is asked for (0: not asked)
         self._discount_start = 0.0
         self.events = 0
         self.decisions = 0
@@ -291,7 +291,7 @@ class Simulator:
         self._next_arrival = 0
         self._queue: list[tuple[float, int, int, int, int]] = []
         self._seq = 0
-        self._view = BuildingView(self) if self._assigner else None  # what assigners read
+        self._view = BuildingView(self)  # what assigners read
 
     # --- reading the state ----------------------------------------------------------
 
@@ -615,7 +615,7 @@ class Simulator:
             self.system_person_s += (w + self.n_riding) * dt
             if w:
                 self.squared_wait_s2 += dt * (w * (t + self.time) - 2.0 * self._waiting_arrival_sum)
-            if self._beta is not None:
+            if self._beta:
                 self._discount(t, w)
             self.time = t
 
@@ -636,7 +636,6 @@ class Simulator:
     def _integrals(self, u: float, v: float) -> tuple[float, float]:
         """∫_u^v e^(-βx) dx and ∫_u^v x e^(-βx) dx."""
         b = self._beta
-        assert b is not None
         eu, ev = math.exp(-b * u), math.exp(-b * v)
         return (eu - ev) / b, ((u + 1.0 / b) * eu - (v + 1.0 / b) * ev) / b
 
@@ -711,7 +710,6 @@ class Simulator:
             self.registering = pid  # advance returns: the dispatcher agent assigns
             return True
         else:
-            assert self._view is not None
             car = self._assigner(self._view, self.origin[pid], self.destination[pid])
             self._register(pid, car)
         return False
