@@ -15,6 +15,8 @@ CORE = [
     "egcs/energy.py",
     "egcs/routes.py",
     "egcs/masks.py",
+    "egcs/episode.py",
+    "egcs/rewards.py",
     "egcs/assign.py",
     "egcs/observations.py",
     "baselines/naive.py",

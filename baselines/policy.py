@@ -228,11 +228,7 @@ def run_episode(
     fast = env is env.unwrapped and not getattr(policy, "needs_observations", True)
     if fast and on_step is None:
         policy.reset(seed)
-        return env.unwrapped.dispatch(
-            lambda masks: policy.act({a: {"action_mask": m} for a, m in masks.items()}, {}),
-            seed,
-            options,
-        )
+        return env.unwrapped.dispatch(policy.act, seed, options)
     obs, infos = env.reset(seed=seed, options=options)
     policy.reset(seed)
     while env.agents:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -13,14 +13,13 @@ from pettingzoo.utils import parallel_to_aec
 
 from egcs.assign import DISPATCHER
 from egcs.config import Config, fail, load_config, non_negative
+from egcs.episode import N_ACTIONS, Act, Episode
 from egcs.masks import MASKS, Mask
 from egcs.metrics import summary
 from egcs.observations import OBSERVATIONS, DispatcherObservation, GlobalState
 from egcs.rewards import REWARDS, CostFunction
-from egcs.sim import Action, BuildingView, Simulator, integer
+from egcs.sim import BuildingView, Simulator
 from egcs.traffic import Passengers, as_passengers, generate
-
-N_ACTIONS = len(Action)
 
 
 class ElevatorEnv(ParallelEnv):
@@ -119,7 +118,6 @@ class ElevatorEnv(ParallelEnv):
         self.trace = trace
         n = self.config.n_cars
         self.cars = [f"car_{i}" for i in range(n)]
-        self._index = {agent: i for i, agent in enumerate(self.cars)}
         self.has_dispatcher = self.config.dispatcher_agent
         self.possible_agents = self.cars + [DISPATCHER] * self.has_dispatcher
         self.agents: list[str] = []
@@ -162,11 +160,8 @@ class ElevatorEnv(ParallelEnv):
         self._rng = np.random.default_rng()
         self.sim: Simulator | None = None
         self.building: BuildingView | None = None
-        self.end_s = self.config.env.end_s  # the current episode's truncation instant
-        self.windowed = False  # the current episode is a window of the day
-        self.episode_return = 0.0
-        self.steps = 0
-        self._masks = np.zeros((self.config.n_cars, N_ACTIONS), dtype=np.int8)
+        self.episode: Episode | None = None
+        self._masks: list[Mask] = []  # the cars' masks the latest observations showed
 
     # --- spaces -------------------------------------------------------------------
 
@@ -215,21 +210,23 @@ class ElevatorEnv(ParallelEnv):
             stream = as_passengers(options["passengers"], self.config)
         else:
             stream = generate(self.config, self._rng)
-        self.windowed = options.get("start_s") is not None or options.get("end_s") is not None
+        windowed = options.get("start_s") is not None or options.get("end_s") is not None
         stream = stream.window(start_s, end_s)  # nobody arrives outside the episode
-        self.end_s = end_s
-        self.sim = Simulator(
-            self.config,
-            stream,
-            start_s=start_s,
-            stop_when_done=not self.windowed,
-            trace=self.trace,
+        self.sim = sim = Simulator(
+            self.config, stream, start_s=start_s, stop_when_done=not windowed, trace=self.trace
         )
-        self.building = BuildingView(self.sim)
+        self.building = BuildingView(sim)
+        self.episode = Episode(
+            sim, self.cars, self.mask, self.cost, end_s, windowed, self.max_cycles,
+            self.discount_per_s,
+        )  # fmt: skip
         self.agents = list(self.possible_agents)
-        self.episode_return = 0.0
-        self.steps = 0
-        self.sim.advance(self.end_s)  # arrivals at the first instant
+        sim.advance(end_s)  # arrivals at the first instant
+
+    @property
+    def end_s(self) -> float:
+        """The current episode's truncation instant (seconds)."""
+        return self.config.env.end_s if self.episode is None else self.episode.end_s
 
     def _window(self, options: Mapping[str, Any]) -> tuple[float, float]:
         """The episode's ``[start_s, end_s)`` from the reset options and the config."""
@@ -247,10 +244,11 @@ class ElevatorEnv(ParallelEnv):
         sim = self._require_sim()
         if not self.agents:
             raise ValueError("step: the episode has ended; call reset() first (got a step)")
-        chosen, dispatcher = self.validate(actions)
-        decided, illegal = self._act(chosen, self._masks)
-        dispatched = self._assign(dispatcher)
-        reward, dt, terminated, truncated = self._advance()
+        episode = self.episode
+        chosen, dispatcher = episode.validate(actions)
+        decided, illegal = episode.act(chosen, self._masks)
+        dispatched = episode.assign(dispatcher)
+        reward, dt, terminated, truncated = episode.advance()
         agents = self.agents
         obs = self._observations()
         rewards = dict.fromkeys(agents, reward)
@@ -266,119 +264,17 @@ class ElevatorEnv(ParallelEnv):
         return obs, rewards, terminations, truncations, infos
 
     def dispatch(
-        self,
-        act: Callable[[dict[str, Mask]], Mapping[str, Any]],
-        seed: int | None = None,
-        options: dict[str, Any] | None = None,
+        self, act: Act, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> dict[str, Any]:
         """Play one episode for a dispatcher that reads :attr:`building` and returns the
         DESIGN.md §6 metrics: the same episode, records and metrics as ``reset`` and
         ``step`` give for the same actions, without building observations or infos.
-        ``act`` gets the action mask of every deciding agent, by agent, and returns actions
-        (validated as ``step`` validates them)."""
+        ``act`` is asked as a policy is (:meth:`egcs.episode.Episode.play`), and its
+        actions are validated as ``step`` validates them."""
         self._start(seed, options)
-        sim, agents, mask = self.sim, self.cars, self.mask
-        while True:
-            masks = [mask(sim, i) if car.deciding else None for i, car in enumerate(sim.cars)]
-            deciding = {agents[i]: m for i, m in enumerate(masks) if m is not None}
-            if self._registering():
-                deciding[DISPATCHER] = self._assigning_mask.copy()
-            chosen, dispatcher = self.validate(act(deciding))
-            self._act(chosen, masks)
-            self._assign(dispatcher)
-            _, _, terminated, truncated = self._advance()
-            if terminated or truncated:
-                self.agents = []
-                return self.metrics()
-
-    def _act(self, chosen: list[int], masks: Sequence[Sequence[int] | None]) -> tuple[list, list]:
-        """Give each deciding car its action (a masked one becomes IDLE, or raises); return
-        which cars decided and which actions were illegal."""
-        sim = self.sim
-        n = len(chosen)
-        decided, illegal = [False] * n, [False] * n
-        raise_illegal = self.config.env.illegal_action == "raise"
-        for i, action in enumerate(chosen):
-            if not sim.cars[i].deciding:
-                illegal[i] = action != Action.IDLE  # a busy car's action is ignored
-                continue
-            if not masks[i][action]:
-                if raise_illegal:
-                    agent = self.possible_agents[i]
-                    raise ValueError(
-                        f"actions[{agent!r}]: action {Action(action).name} is masked now "
-                        f"(got {action})"
-                    )
-                illegal[i] = True
-                action = Action.IDLE  # the no-op; always physically possible
-            sim.apply(i, action)
-            decided[i] = True
-        return decided, illegal
-
-    def _advance(self) -> tuple[float, float, bool, bool]:
-        """Run to the next decision point; return the step's reward, its seconds, and
-        whether the episode terminated or was truncated."""
-        sim = self.sim
-        before = self.cost(sim)
-        if self.discount_per_s is not None:
-            sim.discount_from(self.discount_per_s)
-        dt = sim.advance(self.end_s)
-        reward = -self.config.env.reward_scale * (self.cost(sim) - before)
-        self.episode_return += reward
-        self.steps += 1
-        terminated = sim.done and not self.windowed
-        truncated = not terminated and (
-            sim.time >= self.end_s
-            or (self.max_cycles is not None and self.steps >= self.max_cycles)
-        )
-        return reward, dt, terminated, truncated
-
-    def validate(self, actions: Mapping[str, Any]) -> tuple[list[int], int | None]:
-        """Each car's action as an int (a car left out idles) and the dispatcher's (None
-        if it gave none), before anything is applied. Anything but an integer in the
-        agent's space (a Python int, a NumPy integer or a 0-d integer array; not a bool)
-        raises, as ``Discrete.contains`` would refuse it; so does a registration left
-        without a car."""
-        chosen = [int(Action.IDLE)] * len(self.cars)
-        dispatcher = None
-        for agent, action in actions.items():
-            i = self._index.get(agent)
-            value = integer(action)
-            if i is not None:
-                if not 0 <= value < N_ACTIONS:
-                    raise ValueError(
-                        f"actions[{agent!r}]: must be an integer in 0..{N_ACTIONS - 1} "
-                        f"(got {action!r})"
-                    )
-                chosen[i] = value
-            elif agent == DISPATCHER and self.has_dispatcher:
-                n = len(self.cars)
-                if not 0 <= value < n:
-                    raise ValueError(
-                        f"actions[{agent!r}]: must be a car index in 0..{n - 1} (got {action!r})"
-                    )
-                dispatcher = value
-            else:
-                raise ValueError(f"actions: unknown agent {agent!r} (got {agent!r})")
-        if dispatcher is None and self._registering():
-            pid = self.sim.registering
-            raise ValueError(
-                f"actions[{DISPATCHER!r}]: passenger {pid} is registering and needs a car "
-                f"(got no action)"
-            )
-        return chosen, dispatcher
-
-    def _registering(self) -> bool:
-        return self.has_dispatcher and self.sim.registering is not None
-
-    def _assign(self, car: int | None) -> tuple[bool, bool]:
-        """Give the registering passenger the dispatcher's ``car``; return whether it
-        assigned one and whether its action was illegal (any but the first while nobody
-        registers, which is ignored)."""
-        if self._registering():
-            self.sim.assign(car)
-            return True, False
-        return False, car not in (None, 0)
+        self.episode.play(act)
+        self.agents = []
+        return self.metrics()
 
     def _dispatcher_state(self) -> dict[str, Any]:
         """The dispatcher's state infos: whether it decides now, and the floors of the
@@ -395,15 +291,15 @@ class ElevatorEnv(ParallelEnv):
         sim = self.sim
         vectors = self.observe(sim)
         car_mask = self.mask
-        self._masks = masks = np.array(
-            [car_mask(sim, i) for i in range(len(vectors))], dtype=np.int8
-        )
+        self._masks = [car_mask(sim, i) for i in range(len(vectors))]  # step checks these
+        masks = np.array(self._masks, dtype=np.int8)
         obs = {
             agent: {"observation": vectors[i], "action_mask": masks[i].copy()}
             for i, agent in enumerate(self.cars)
         }
         if self.has_dispatcher:
-            dispatcher_mask = self._assigning_mask if self._registering() else self._idle_mask
+            anyone = self.episode.registering()
+            dispatcher_mask = self._assigning_mask if anyone else self._idle_mask
             obs[DISPATCHER] = {
                 "observation": self.observe_dispatcher(sim),
                 "action_mask": dispatcher_mask.copy(),
@@ -444,7 +340,7 @@ class ElevatorEnv(ParallelEnv):
 
     def metrics(self) -> dict[str, Any]:
         """The DESIGN.md §6 summary of the current (or last) episode."""
-        return summary(self._require_sim(), self.episode_return)
+        return summary(self._require_sim(), self.episode.episode_return)
 
     @property
     def passengers(self) -> Passengers:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import statistics
 from pathlib import Path
 from typing import Any
 
@@ -89,7 +90,8 @@ def summary(sim: Simulator, episode_return: float) -> dict[str, Any]:
         "events": sim.events,
         "decisions": sim.decisions,
         "mean_total_s": _stat(total, np.mean),
-        "median_total_s": _stat(total, np.median),
+        # the same value as np.median's, without its NaN check importing numpy.ma (18 ms)
+        "median_total_s": _stat(total, lambda t: statistics.median(t.tolist())),
         "max_total_s": _stat(total, np.max),
         "sum_total_s": float(total.sum()),
         "mean_wait_s": _stat(wait, np.mean),

@@ -23,6 +23,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import NamedTuple
 
+from mypy_extensions import mypyc_attr
+
 from egcs.energy import J_PER_KWH
 from egcs.sim import Simulator
 
@@ -45,18 +47,20 @@ class Cost(NamedTuple):
     discounted: CostFunction
 
 
-class RunningCost(NamedTuple):
+@mypyc_attr(allow_interpreted_subclasses=True)
+class RunningCost:
     """A cost the simulator keeps running as attribute ``attr``, plus
     ``env.energy_weight_s_per_kwh`` × kWh if ``with_energy`` (the discounted energy if
     ``discounted``)."""
 
-    attr: str
-    with_energy: bool
-    discounted: bool = False
+    def __init__(self, attr: str, with_energy: bool, discounted: bool = False) -> None:
+        self.attr = attr
+        self.with_energy = with_energy
+        self.discounted = discounted
 
     def __call__(self, sim: Simulator) -> float:
-        value = getattr(sim, self.attr)
-        weight = self.with_energy and sim.config.env.energy_weight_s_per_kwh
+        value: float = getattr(sim, self.attr)
+        weight = sim.config.env.energy_weight_s_per_kwh if self.with_energy else 0.0
         if weight:
             kwh = sim.discounted_energy_j / J_PER_KWH if self.discounted else sim.energy_kwh()
             value += weight * kwh

@@ -224,6 +224,12 @@ def _truncated_normal(rng: np.random.Generator, mean: float, sd: float, cut: flo
     return out
 
 
+def _pick(rng: np.random.Generator, floors: np.ndarray) -> int:
+    """One of ``floors``, uniformly: the very draw of ``rng.choice(floors)``, at a fifth of
+    its cost."""
+    return int(floors[rng.integers(len(floors))])
+
+
 def _office_floors(config: Config) -> np.ndarray:
     lobby = config.building.lobby
     return np.array([f for f in range(1, config.building.floors + 1) if f != lobby])
@@ -279,7 +285,7 @@ def three_peak(config: Config, rng: np.random.Generator) -> Passengers:
             if back >= e or any(go < hi and back > lo for lo, hi in busy):
                 continue
             busy.append((go, back))
-            other = int(rng.choice(offices[offices != home]))
+            other = _pick(rng, offices[offices != home])
             trip(go, home, other, w)
             trip(back, other, home, w)
     return Passengers.from_columns(times, starts, dests, weights)
@@ -309,11 +315,11 @@ def down_peak(config: Config, rng: np.random.Generator) -> Passengers:
                 inter = len(other_offices) > 0 and rng.random() < t.interfloor_fraction
                 times.append(at)
                 starts.append(int(floor))
-                dests.append(int(rng.choice(other_offices)) if inter else lobby)
+                dests.append(_pick(rng, other_offices) if inter else lobby)
         for at in _poisson_times(rng, t.lobby_up_per_min / 60.0, t0, t0 + 300.0):
             times.append(at)
             starts.append(lobby)
-            dests.append(int(rng.choice(offices)))
+            dests.append(_pick(rng, offices))
     return Passengers.from_columns(times, starts, dests, _weights(rng, len(times)))
 
 

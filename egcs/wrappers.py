@@ -106,7 +106,7 @@ class DispatcherOnly(BaseParallelWrapper):
                 f"(got {unknown[0]!r})"
             )
         a = DISPATCHER
-        self.env.unwrapped.validate(actions)  # before the car policy is consulted
+        self.env.unwrapped.episode.validate(actions)  # before the car policy is consulted
         if self._ended is None:
             reward, discounted, elapsed, first, (terminated, truncated) = self._run_cars(actions)
         else:  # nobody registered in the whole episode: a step of no time ends it

@@ -82,7 +82,7 @@ def test_dispatch_plays_the_episode_step_plays(policy, mask):
         for path in ("step", "dispatch"):
             env = egcs.parallel_env("office_4car", max_cycles=max_cycles, overrides=overrides)
             metrics = play(env, make_policy(policy, env, seed=3), 3, path, options)
-            runs.append((metrics, env.steps, digest(env.sim), env.agents))
+            runs.append((metrics, env.episode.steps, digest(env.sim), env.agents))
         assert runs[0] == runs[1]
         assert runs[0][0]["passengers"] > 0
 
@@ -106,7 +106,7 @@ def test_a_day_copied_half_way_plays_on_as_the_original(config, policy, start):
     for env, dispatcher, obs, infos in (day, pickle.loads(pickle.dumps(day)), copy.deepcopy(day)):
         while env.agents:
             obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
-        ends.append((digest(env.sim), repr(env.metrics()), env.steps))
+        ends.append((digest(env.sim), repr(env.metrics()), env.episode.steps))
     assert ends[1] == ends[0] and ends[2] == ends[0]
 
 
