@@ -20,8 +20,7 @@ import heapq
 import math
 import operator
 from enum import IntEnum
-from itertools import compress
-from typing import Any, NamedTuple, SupportsIndex
+from typing import Any, SupportsIndex
 
 from mypy_extensions import mypyc_attr
 
@@ -818,19 +817,44 @@ def integer(value: Any) -> int:
         return -1
 
 
-class CarView(NamedTuple):
-    """A read-only picture of one car (floors 1..F, kg)."""
+@mypyc_attr(allow_interpreted_subclasses=True)
+class CarView:
+    """A picture of one car at one instant (floors 1..F, kg, seconds): changing it changes
+    nothing in the building.
 
-    index: int  # type: ignore[assignment]  # the car's index shadows tuple.index
-    floor: int  # at rest: its floor; moving: the floor of its latest decision point
-    phase: Phase
-    motion: Direction
-    direction: Direction
-    deciding: bool
-    persons: int
-    load_kg: float
-    calls: tuple[int, ...]  # floors its riders are bound for, ascending
-    busy_until_s: float
+    Attributes:
+        index: the car's index (0 for ``car_0``).
+        floor: at rest, its floor; moving, the floor of its latest decision point.
+        phase, motion, direction: as the car's (DESIGN.md §2).
+        deciding: it is at a decision point.
+        persons, load_kg: its riders, and their weight.
+        calls: the floors its riders are bound for, ascending.
+        busy_until_s: when its current door cycle, braking or turn ends.
+    """
+
+    def __init__(
+        self,
+        index: int,
+        floor: int,
+        phase: Phase,
+        motion: Direction,
+        direction: Direction,
+        deciding: bool,
+        persons: int,
+        load_kg: float,
+        calls: tuple[int, ...],
+        busy_until_s: float,
+    ) -> None:
+        self.index = index
+        self.floor = floor
+        self.phase = phase
+        self.motion = motion
+        self.direction = direction
+        self.deciding = deciding
+        self.persons = persons
+        self.load_kg = load_kg
+        self.calls = calls
+        self.busy_until_s = busy_until_s
 
 
 @mypyc_attr(allow_interpreted_subclasses=True)
@@ -859,6 +883,7 @@ class BuildingView:
 
     def car(self, index: int) -> CarView:
         car = self._sim.cars[index]
+        calls = car.calls
         return CarView(
             index,
             car.floor,
@@ -868,7 +893,7 @@ class BuildingView:
             car.deciding,
             len(car.riders),
             car.load_kg,
-            tuple(compress(range(len(car.calls)), car.calls)),
+            tuple([floor for floor in range(len(calls)) if calls[floor]]),
             car.busy_until_s,
         )
 
