@@ -88,6 +88,40 @@ def test_dispatch_plays_the_episode_step_plays(policy, mask):
 
 
 @pytest.mark.parametrize(
+    "config, overrides, start",
+    [("office_4car", None, 28800.0), ("up_peak_dcs", {"env.assigner": "agent"}, 31000.0)],
+)
+def test_dispatch_shows_the_policy_the_deciding_agents_masks_alone(config, overrides, start):
+    """At every step of the observation-free path, the policy is asked with exactly the
+    deciding cars' masks (the env's mask of that car) and, while someone registers, the
+    dispatcher's, which lets it choose any car; and with no infos."""
+    env = egcs.parallel_env(config, overrides=overrides)
+    heuristic = make_policy("eta", env, seed=0)
+    shown = []
+
+    class Watching:
+        needs_observations = False
+
+        def reset(self, seed=None):
+            heuristic.reset(seed)
+
+        def act(self, obs, infos):
+            sim = env.sim
+            deciding = {car: env.mask(sim, i) for i, car in enumerate(env.cars)
+                        if sim.cars[i].deciding}  # fmt: skip
+            if sim.registering is not None:
+                deciding["dispatcher"] = (True,) * len(env.cars)
+            assert {agent: o["action_mask"] for agent, o in obs.items()} == deciding
+            assert infos == {}
+            shown.append("dispatcher" in obs)
+            return heuristic.act(obs, infos)
+
+    run_episode(env, Watching(), seed=0, options={"start_s": start, "end_s": start + 1800.0})
+    assert len(shown) == env.episode.steps and env.metrics()["passengers"] > 0
+    assert any(shown) == env.has_dispatcher
+
+
+@pytest.mark.parametrize(
     "config, policy, start",
     [("office_4car", "eta", 28800.0), ("paper", "naive", 28800.0), ("up_peak_dcs", "eta", 31000.0)],
 )
