@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from numbers import Real
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ from egcs.masks import MASKS, Mask
 from egcs.metrics import summary
 from egcs.observations import OBSERVATIONS, DispatcherObservation, GlobalState
 from egcs.rewards import REWARDS, CostFunction
-from egcs.sim import BuildingView, Simulator
+from egcs.sim import BuildingView, Simulator, integer
 from egcs.traffic import Passengers, as_passengers, generate
 
 
@@ -111,10 +112,11 @@ class ElevatorEnv(ParallelEnv):
         self.config = load_config(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: must be ansi or rgb_array (got {render_mode!r})")
-        if max_cycles is not None and (isinstance(max_cycles, bool) or max_cycles < 1):
+        cycles = None if max_cycles is None else integer(max_cycles)  # NumPy ints too
+        if cycles is not None and cycles < 1:
             raise ValueError(f"max_cycles: must be an integer >= 1 or None (got {max_cycles!r})")
         self.render_mode = render_mode
-        self.max_cycles = max_cycles
+        self.max_cycles = cycles
         self.trace = trace
         n = self.config.n_cars
         self.cars = [f"car_{i}" for i in range(n)]
@@ -127,12 +129,14 @@ class ElevatorEnv(ParallelEnv):
         cost = reward or self.config.env.reward
         named = REWARDS.get(cost) if isinstance(cost, str) else None
         self.cost: CostFunction = named.total if named else cost
-        self.discount_per_s = discount_per_s
         if discount_per_s is not None:
             if named is None:
                 raise ValueError(f"discount_per_s: needs a named reward (got {cost!r})")
-            if not 0.0 < discount_per_s < 1.0:
+            real = isinstance(discount_per_s, Real) and not isinstance(discount_per_s, bool)
+            if not (real and 0.0 < discount_per_s < 1.0):
                 raise ValueError(f"discount_per_s: must be in (0, 1) (got {discount_per_s!r})")
+            discount_per_s = float(discount_per_s)  # NumPy floats too, in both builds
+        self.discount_per_s = discount_per_s
         self.discounted_cost = named.discounted if named else None
         self.mask = MASKS[self.config.env.action_mask]
         self._state = GlobalState(self.config)

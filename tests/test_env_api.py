@@ -221,6 +221,26 @@ def test_truncation_at_end_s_and_max_cycles_keep_all_cars_to_the_end():
     assert steps == 5
 
 
+def test_discount_per_s_and_max_cycles_take_numpy_numbers():
+    """In both builds (the compiled episode declares a float and an int)."""
+    env = egcs.parallel_env("paper", discount_per_s=np.float32(0.99), max_cycles=np.int64(3))
+    env.reset(seed=0)
+    _, _, _, _, infos = env.step({"car_0": 3})
+    assert infos["car_0"]["discounted_reward"] <= 0.0 and env.episode.max_cycles == 3
+
+
+@pytest.mark.parametrize("gamma", [0.0, 1.0, "0.99", True])
+def test_discount_per_s_must_be_a_number_in_the_open_unit_interval(gamma):
+    with pytest.raises(ValueError, match=r"^discount_per_s: must be in \(0, 1\) \(got"):
+        egcs.parallel_env("paper", discount_per_s=gamma)
+
+
+@pytest.mark.parametrize("cycles", [0, 5.5, True, "5"])
+def test_max_cycles_must_be_an_integer_of_at_least_one(cycles):
+    with pytest.raises(ValueError, match=r"^max_cycles: must be an integer >= 1 or None \(got"):
+        egcs.parallel_env("paper", max_cycles=cycles)
+
+
 def test_render_ansi_and_rgb_array():
     env = make("two_cars_group_persons", render_mode="ansi")
     env.reset(seed=0)
