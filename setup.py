@@ -1,14 +1,15 @@
-"""Builds egcs. Pure Python by default; with ``EGCS_COMPILE=1`` the simulator core and the
-heuristics are compiled by mypyc from the same sources (needs a C compiler; see README,
-"A compiled core"). Everything else about the package is in pyproject.toml."""
+"""Builds egcs. Pure Python by default; with ``EGCS_COMPILE=1`` the simulator core, the
+env's stepping and the heuristics are compiled by mypyc from the same sources (needs a C
+compiler; see README, "A compiled core"). Everything else about the package is in
+pyproject.toml."""
 
 import os
 
 from setuptools import setup
 
 #: The modules compiled: the event-driven simulator and what it calls at every event, the
-#: observations a learner reads at every step, and the dispatchers that decide from the
-#: building itself.
+#: env's stepping on it (the episode and the rewards' running costs), the observations a
+#: learner reads at every step, and the dispatchers that decide from the building itself.
 CORE = [
     "egcs/sim.py",
     "egcs/kinematics.py",

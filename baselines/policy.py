@@ -22,9 +22,10 @@ class Policy(Protocol):
 
     A policy whose ``needs_observations`` is False decides from the building view and
     the action masks alone: :func:`run_episode` then plays it through
-    :meth:`egcs.env.ElevatorEnv.dispatch`, passing ``act`` only the deciding cars' masks
-    (``{agent: {"action_mask": mask}}``) and no infos, which is the same episode without
-    the cost of observations."""
+    :meth:`egcs.env.ElevatorEnv.dispatch`, passing ``act`` only the deciding agents' masks
+    as tuples of bools (``{agent: {"action_mask": mask}}``, the dispatcher's too while
+    someone registers) and no infos, which is the same episode without the cost of
+    observations."""
 
     def reset(self, seed: int | None = None) -> None: ...
 

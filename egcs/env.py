@@ -260,7 +260,7 @@ class ElevatorEnv(ParallelEnv):
         truncations = dict.fromkeys(agents, truncated)
         infos = self._infos(dt, decided, illegal, dispatched)
         if self.discount_per_s is not None:
-            discounted = -self.config.env.reward_scale * self.discounted_cost(sim)
+            discounted = -episode.reward_scale * self.discounted_cost(sim)
             for info in infos.values():
                 info["discounted_reward"] = discounted
         if terminated or truncated:

@@ -3,7 +3,7 @@ clock run to the next decision point, the team reward, and the end (DESIGN.md §
 
 :class:`egcs.env.ElevatorEnv` builds one at every reset and adds what PettingZoo asks
 for (observations, infos, spaces); :meth:`Episode.play` is the same loop for a
-dispatcher that needs no observations, at the cost of the simulator alone.
+dispatcher that needs no observations, without building observations or infos.
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from mypy_extensions import mypyc_attr
 
 from egcs.assign import DISPATCHER
 from egcs.masks import Mask
-from egcs.rewards import CostFunction
 from egcs.sim import Action, Simulator, integer
 
 N_ACTIONS = len(Action)
@@ -31,11 +30,11 @@ class Episode:
     """The progress of one episode: its steps, its return and when it ends.
 
     Args:
-        sim: the day, already run to its first instant.
+        sim: the episode's day.
         cars: the cars' agent names, car 0 first.
         mask: the action mask a deciding car's action is checked against.
-        cost: the running cost; a step's reward is minus its increase times
-            ``env.reward_scale``.
+        cost: the running cost (a number; a NumPy one too); a step's reward is minus its
+            increase times ``env.reward_scale``.
         end_s: the truncation instant (seconds).
         windowed: the episode is a window of the day, so it never terminates.
         max_cycles: truncate after this many steps (None: no limit).
@@ -48,7 +47,7 @@ class Episode:
         sim: Simulator,
         cars: list[str],
         mask: MaskFunction,
-        cost: CostFunction,
+        cost: Callable[[Simulator], Any],
         end_s: float,
         windowed: bool,
         max_cycles: int | None,
@@ -73,7 +72,7 @@ class Episode:
         """A passenger waits for the ``dispatcher`` agent to give them a car."""
         return self.has_dispatcher and self.sim.registering is not None
 
-    def validate(self, actions: Mapping[str, Any]) -> tuple[list[int], int | None]:
+    def validate(self, actions: Mapping[Any, Any]) -> tuple[list[int], int | None]:
         """Each car's action as an int (a car left out idles) and the dispatcher's (None
         if it gave none), before anything is applied. Anything but an integer in the
         agent's space (a Python int, a NumPy integer or a 0-d integer array; not a bool)
@@ -144,11 +143,11 @@ class Episode:
         """Run to the next decision point; return the step's reward, its seconds, and
         whether the episode terminated or was truncated."""
         sim = self.sim
-        before = self.cost(sim)
+        before = float(self.cost(sim))
         if self.discount_per_s is not None:
             sim.discount_from(self.discount_per_s)
         dt = sim.advance(self.end_s)
-        reward = -self.reward_scale * (self.cost(sim) - before)
+        reward = -self.reward_scale * (float(self.cost(sim)) - before)
         self.episode_return += reward
         self.steps += 1
         terminated = sim.done and not self.windowed
@@ -158,11 +157,11 @@ class Episode:
 
     def play(self, act: Act) -> None:
         """Step to the end, asking ``act`` at every step as a policy is asked, with
-        observations that hold only the deciding agents' action masks (``{agent:
-        {"action_mask": mask}}``; the dispatcher's lets it choose any car) and no infos."""
+        observations that hold only the deciding agents' action masks, as tuples of bools
+        (``{agent: {"action_mask": mask}}``; while someone registers, the dispatcher's lets
+        it choose any car), and no infos."""
         sim, cars, mask = self.sim, self.cars, self.mask
-        anyone = {"action_mask": (True,) * len(cars)}
-        no_infos: dict[str, dict[str, Any]] = {}
+        anyone = (True,) * len(cars)
         while True:
             masks: list[Mask | None] = [None] * len(cars)
             shown: dict[str, dict[str, Any]] = {}
@@ -171,8 +170,8 @@ class Episode:
                     masks[car.index] = m = mask(sim, car.index)
                     shown[cars[car.index]] = {"action_mask": m}
             if self.registering():
-                shown[DISPATCHER] = anyone
-            chosen, dispatcher = self.validate(act(shown, no_infos))
+                shown[DISPATCHER] = {"action_mask": anyone}
+            chosen, dispatcher = self.validate(act(shown, {}))
             self.act(chosen, masks)
             self.assign(dispatcher)
             _, _, terminated, truncated = self.advance()

@@ -207,6 +207,29 @@ def test_actions_outside_the_space_raise(bad):
         env.step({"car_0": bad})
 
 
+@pytest.mark.parametrize("agent", [0, "car_9", None])
+def test_an_unknown_agent_raises_in_one_line(agent):
+    env = egcs.parallel_env("paper")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=rf"^actions: unknown agent {agent!r} \(got"):
+        env.step({agent: 0})
+
+
+@pytest.mark.parametrize("number", [np.int64, np.float32, int])
+def test_a_custom_cost_may_return_any_real_number(number):
+    """A step's reward is minus the cost's increase, whatever kind of number the cost
+    function gives (the compiled episode declares a float)."""
+    env = egcs.parallel_env("paper", reward=lambda sim: number(int(sim.time)))  # s, whole
+    naive = make_policy("naive", env)
+    obs, infos = env.reset(seed=0, options={"start_s": 28800.0, "end_s": 30600.0})
+    returns = 0.0
+    while env.agents:
+        obs, rewards, _, _, infos = env.step(naive.act(obs, infos))
+        returns += rewards["car_0"]
+        assert type(rewards["car_0"]) is float
+    assert returns == -(30600 - 28800) == env.metrics()["episode_return"]
+
+
 @pytest.mark.parametrize("good", [3, np.int64(3), np.int8(3), np.array(3)])
 def test_integer_actions_are_accepted(good):
     env = egcs.parallel_env("paper")
