@@ -19,6 +19,7 @@ from __future__ import annotations
 import heapq
 import math
 import operator
+from copy import copy as shallow_copy
 from enum import IntEnum
 from typing import Any, SupportsIndex
 
@@ -169,6 +170,14 @@ class Car:
         for name, value in state.items():
             setattr(self, name, value)
 
+    def copy(self) -> Car:
+        """The car as it is now, sharing nothing that changes."""
+        twin = shallow_copy(self)
+        twin.riders = self.riders[:]
+        twin.calls = self.calls[:]
+        twin.pickups = [row[:] for row in self.pickups]
+        return twin
+
 
 @mypyc_attr(allow_interpreted_subclasses=True)
 class Simulator:
@@ -291,6 +300,26 @@ class Simulator:
         self._queue: list[tuple[float, int, int, int, int]] = []
         self._seq = 0
         self._view = BuildingView(self)  # what assigners read
+
+    def copy(self) -> Simulator:
+        """The building as it is now, to plan with: the copy runs on (:meth:`act`,
+        :meth:`assign`, :meth:`advance`) and leaves this one as it was, the same day to
+        come included. What a day never changes is shared (the settings, the models and
+        the stream); a deep copy gives the same, only slower."""
+        twin = shallow_copy(self)
+        twin.cars = [car.copy() for car in self.cars]
+        twin.energy_log = self.energy_log[:]
+        twin.trace = None if self.trace is None else self.trace[:]
+        twin.run_loads_kg = None if self.run_loads_kg is None else self.run_loads_kg[:]
+        twin.status = self.status[:]
+        twin.car_of = self.car_of[:]
+        twin.board_s = self.board_s[:]
+        twin.alight_s = self.alight_s[:]
+        twin.queues = [[queue[:] for queue in row] for row in self.queues]
+        twin.call_s = [row[:] for row in self.call_s]
+        twin._queue = self._queue[:]
+        twin._view = BuildingView(twin)
+        return twin
 
     # --- reading the state ----------------------------------------------------------
 

@@ -522,3 +522,51 @@ def test_the_dispatcher_network_assigns_and_explores_by_etd():
         chosen += expected.values()
         run.env_step(actions)
     assert guided > 40 and len(set(chosen)) > 1  # etd spreads them over the cars
+
+
+def test_the_lookahead_guide_takes_what_pays_later_on_a_copy_of_the_day():
+    """One passenger will call the car from floor 8 in 30 s. Collective control parks the
+    car at floor 1 until then; the lookahead guide, which plays each action and then
+    collective on a copy of the day, sends it up (85 person-seconds over the next five
+    minutes if it parks, as the day itself gives, 80 if it goes up) and leaves the
+    building as it was."""
+    import egcs
+    from baselines import make_policy, run_episode
+    from baselines.dqn.lookahead import LookaheadGuide
+    from egcs.sim import Action
+
+    env = egcs.parallel_env("paper")
+    s = env.config.traffic.start_s
+    day = {"passengers": [(s + 30.0, 8, 1, 75.0)], "start_s": s, "end_s": s + 300.0}
+    parked = run_episode(env, make_policy("collective", env), options=day)["sum_total_s"]
+    obs, infos = env.reset(options=day)
+    guide = LookaheadGuide(env, "collective", horizon_s=300.0)
+    car = env.cars[0]
+    costs = {a: guide.cost_of({car: a}) for a in (Action.IDLE, Action.UP)}
+    assert costs == {Action.IDLE: parked, Action.UP: 80.0} and parked == 85.0
+    assert make_policy("collective", env).act(obs, infos) == {car: Action.IDLE}
+    assert guide.act(obs, infos) == {car: Action.UP}
+    assert (env.sim.time, env.sim.events, env.sim.n_waiting) == (s, 0, 0)
+
+
+def test_a_lookahead_guide_chooses_within_the_learners_masks():
+    """With ``lookahead_s``, an exploring car that follows its guide takes the guide's
+    choice among the actions the learner's own mask (the parking rule included) allows."""
+    import egcs
+    from baselines.dqn.lookahead import LookaheadGuide
+    from baselines.dqn.train import DQNConfig, Run
+
+    cfg = egcs.load_config("office_4car")
+    hp = DQNConfig(num_envs=2, hidden=(8,), buffer_size=10, guide_share=1.0, lookahead_s=60.0)
+    run = Run(cfg, hp)
+    assert all(isinstance(guide, LookaheadGuide) for guide in run.guides)
+    choices = 0
+    for _ in range(30):
+        expected = [guide.act(run.guide_masks(b), {}) for b, guide in enumerate(run.guides)]
+        actions = run.act(eps=1.0)
+        for j in np.flatnonzero(run.deciding):
+            b, car = divmod(j, cfg.n_cars)
+            assert run.mask[j][actions[j]] and actions[j] == expected[b][run.learned[car]]
+            choices += int(run.mask[j].sum() > 1)
+        run.env_step(actions)
+    assert choices > 20

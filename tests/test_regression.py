@@ -182,3 +182,38 @@ def test_observations_are_unchanged(config, setting):
             h.update(obs[agent]["action_mask"].tobytes())
         obs, _, _, _, infos = env.step(policy.act(obs, infos))
     assert h.hexdigest()[:16] == OBSERVATION_DIGESTS[config, setting]
+
+
+@pytest.mark.parametrize(
+    "config, start", [("paper", 28800.0), ("office_4car", 28800.0), ("up_peak_dcs", 31000.0)]
+)
+def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(config, start):
+    """``Simulator.copy`` (what a planner steps) is a deep copy, faster: played on mid-day
+    it ends with the records a deep copy ends with, and the original, untouched by
+    either, then plays on to the same end."""
+    from baselines.dqn.lookahead import Planning
+    from egcs.episode import Episode
+
+    env = egcs.parallel_env(config)
+    dispatcher = make_policy("eta", env, seed=0)
+    obs, infos = env.reset(seed=0, options={"start_s": start, "end_s": start + 1800.0})
+    for _ in range(100):
+        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    sim = env.sim
+    assert 0 < sim.n_finished < sim.n_passengers
+
+    def state(s):
+        cars = [car.__getstate__() for car in s.cars]
+        return digest(s), s.time, s.events, s.system_person_s, s.energy_log, cars, s.queues
+
+    before = copy.deepcopy(state(sim))
+    ends = []
+    for twin in (sim.copy(), copy.deepcopy(sim)):
+        rule = make_policy("eta", Planning(twin, env.cars), seed=0)
+        Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+        ends.append(state(twin))
+    assert ends[0] == ends[1] and ends[0][0] != before[0]  # it played on
+    assert state(sim) == before
+    while env.agents:
+        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    assert state(sim) == ends[0]

@@ -39,6 +39,7 @@ from baselines.dqn.checkpoint import (
     versions,
 )
 from baselines.dqn.learner import Learner, LearnerProcess
+from baselines.dqn.lookahead import LookaheadGuide
 from baselines.dqn.network import QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
@@ -50,6 +51,7 @@ from baselines.policy import (
     REFERENCE_POLICIES,
     TRAIN_SEED_BASE,
     EtdDispatcher,
+    Policy,
     make_policy,
     play_days,
 )
@@ -89,6 +91,7 @@ RANGES = {
     "reward_scale": (0.0, INF, (False, False)),
     "max_grad_norm": (0.0, INF, (False, False)),
     "guide_share": (0.0, 1.0, (True, True)),
+    "lookahead_s": (0.0, INF, (True, False)),
     "margin": (0.0, INF, (True, False)),
     "margin_weight": (0.0, INF, (True, False)),
     "margin_decay_steps": (0, INF, (True, False)),
@@ -160,6 +163,11 @@ class DQNConfig:
     The greedy policy that is evaluated never consults it."""
     guide_share: float = 0.8
     """Share of exploring decisions that follow ``guide``."""
+    lookahead_s: float = 0.0
+    """Seconds the guide looks ahead (0: it does not): at each choice it plays every
+    action the learner's mask allows, then itself, for this long on a copy of the
+    building, the day to come included, and takes the cheapest
+    (``baselines.dqn.lookahead``). An oracle: it guides training only."""
     margin: float = 0.1
     """DQfD's large margin on the guide's decisions (0: off), in Q's units (scaled
     returns, so it weighs more at a smaller ``reward_scale``): Q of the guide's action is
@@ -321,8 +329,7 @@ class Run:
         ]
         self.learner = Learner(networks, hp.learning_rate, hp.max_grad_norm, hp.tau, hp.margin)
         self.remote: LearnerProcess | None = None  # the learner's process, while training
-        guide = EtdDispatcher if hp.cars else lambda env: make_policy(hp.guide, env, hp.seed)
-        self.guides = [guide(env.unwrapped) for env in self.buildings if hp.guide]
+        self.guides = [self.make_guide(env.unwrapped) for env in self.buildings if hp.guide]
         self.parking = None
         if hp.idle_only_when_quiet and not hp.cars:
             layout = self.buildings[0].observe.layout
@@ -358,6 +365,16 @@ class Run:
         """Which network a sub-env (learned agent ``sub_env % n`` of a building copy) uses."""
         return 0 if len(self.buffers) == 1 else sub_env % self.n_learned
 
+    def make_guide(self, env: ElevatorEnv) -> Policy:
+        """The guide of one building copy: ``etd`` for a learned dispatcher, else
+        ``hp.guide``, looking ahead with ``hp.lookahead_s``."""
+        hp = self.hp
+        if hp.cars:
+            return EtdDispatcher(env)
+        if hp.lookahead_s:
+            return LookaheadGuide(env, hp.guide, hp.lookahead_s, hp.seed)
+        return make_policy(hp.guide, env, hp.seed)
+
     # --- acting --------------------------------------------------------------------
 
     def masks(self, obs: np.ndarray, env_masks: np.ndarray) -> np.ndarray:
@@ -365,6 +382,20 @@ class Run:
         if self.parking is None:
             return env_masks.astype(bool)
         return self.parking(obs, env_masks)
+
+    def guide_masks(self, b: int) -> dict[str, dict[str, np.ndarray]]:
+        """What building copy ``b``'s guide is shown: with ``lookahead_s``, the learner's
+        masks of its deciding cars, to choose within; else nothing (a heuristic guide
+        acts on the building, and a choice it makes outside them is replaced by a
+        uniform legal one)."""
+        if not self.hp.lookahead_s:
+            return {}
+        rows = range(b * self.n_learned, (b + 1) * self.n_learned)
+        return {
+            self.learned[j - rows.start]: {"action_mask": self.mask[j]}
+            for j in rows
+            if self.deciding[j]
+        }
 
     def act(self, eps: float) -> np.ndarray:
         """Masked ε-greedy for the deciding agents, batched per network; action 0 (a car's
@@ -387,7 +418,7 @@ class Run:
                 elif self.guides and self.rng.random() < self.hp.guide_share:
                     b, agent = divmod(j, self.n_learned)
                     if b not in guided:
-                        guided[b] = self.guides[b].act({}, {})
+                        guided[b] = self.guides[b].act(self.guide_masks(b), {})
                     actions[j] = guided[b][self.learned[agent]]
                     by_guide = bool(masks[j][actions[j]])
                     if not by_guide:  # the guide broke a constraint

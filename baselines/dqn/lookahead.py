@@ -1,0 +1,82 @@
+"""A guide for training only, that looks ahead on copies of the building.
+
+At each decision of a car that has a choice, :class:`LookaheadGuide` plays every allowed
+action, and then its base dispatcher, for ``horizon_s`` seconds on a copy of the building
+(:meth:`egcs.sim.Simulator.copy`), and takes the action whose team cost (the env's
+reward, undiscounted) grows least. The copy holds the rest of the day, so the guide
+knows who will come when: it is an oracle, a privileged teacher in the sense of
+"learning by cheating" (Chen et al., 2019), never a dispatcher to evaluate. It shows the
+learner, through exploration and the margin loss, choices that pay later, such as where
+to wait, that no rule makes; the learner, which sees only observations, learns what such
+choices are worth on average.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+
+from baselines.policy import Infos, Observations, Policy, make_policy
+from egcs.episode import Episode
+from egcs.sim import BuildingView, Simulator
+
+
+class Planning:
+    """What a heuristic reads of an env (``building``, ``cars``), over a copied day."""
+
+    def __init__(self, sim: Simulator, cars: list[str]) -> None:
+        self.sim = sim
+        self.building = BuildingView(sim)
+        self.cars = cars
+        self.unwrapped = self
+
+
+class LookaheadGuide:
+    """``base`` (a heuristic's name), with each choice checked ``horizon_s`` seconds
+    ahead on the day to come.
+
+    Asked with observations, it chooses among the actions their masks allow (the
+    learner's, which may be narrower than the env's); without, among the env's."""
+
+    needs_observations = False
+
+    def __init__(self, env: Any, base: str, horizon_s: float, seed: int | None = 0) -> None:
+        self.env = env.unwrapped
+        self.base: Policy = make_policy(base, env, seed)
+        self.horizon_s = horizon_s
+
+    def reset(self, seed: int | None = None) -> None:
+        self.base.reset(seed)
+
+    def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
+        env, sim = self.env, self.env.sim
+        chosen = dict(self.base.act(obs, infos))
+        for i, agent in enumerate(env.cars):
+            if not sim.cars[i].deciding:
+                continue
+            mask = obs[agent]["action_mask"] if agent in obs else env.mask(sim, i)
+            options = [int(a) for a in np.flatnonzero(mask)]
+            if len(options) < 2:
+                continue
+            cost = {a: self.cost_of({**chosen, agent: a}) for a in options}
+            # the cheapest; at a tie the base's own action
+            chosen[agent] = min(options, key=lambda a: (cost[a], a != chosen[agent]))
+        return chosen
+
+    def cost_of(self, actions: dict[str, int]) -> float:
+        """The team's cost over the next ``horizon_s`` seconds (or to the episode's end)
+        if the cars take ``actions`` now and then follow the base dispatcher."""
+        env = self.env
+        sim = env.sim.copy()
+        planning = Planning(sim, env.cars)
+        base = copy.deepcopy(self.base, {id(env): planning})  # its state, on the copy
+        end_s = min(env.end_s, sim.time + self.horizon_s)
+        episode = Episode(
+            sim, env.cars, env.mask, env.cost, end_s, env.episode.windowed, None, None
+        )
+        first = [actions]
+        before = float(env.cost(sim))
+        episode.play(lambda shown, _: first.pop() if first else base.act(shown, {}))
+        return float(env.cost(sim)) - before
