@@ -301,12 +301,15 @@ class Simulator:
         self._seq = 0
         self._view = BuildingView(self)  # what assigners read
 
-    def copy(self) -> Simulator:
+    def copy(self, arrivals: bool = True) -> Simulator:
         """The building as it is now, to plan with: the copy runs on (:meth:`act`,
         :meth:`assign`, :meth:`advance`) and leaves this one as it was, the same day to
-        come included. What a day never changes is shared (the settings, the models and
-        the stream); a deep copy gives the same, only slower."""
+        come included, or with ``arrivals`` False no one arriving who has not arrived
+        yet (what a planner without foresight knows). What a day never changes is shared (the
+        settings, the models and the stream); a deep copy gives the same, only slower."""
         twin = shallow_copy(self)
+        if not arrivals:
+            twin._arrivals = self._arrivals[: self._next_arrival] + [-1]  # -1: the end
         twin.cars = [car.copy() for car in self.cars]
         twin.energy_log = self.energy_log[:]
         twin.trace = None if self.trace is None else self.trace[:]

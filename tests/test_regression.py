@@ -217,3 +217,29 @@ def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
     while env.agents:
         obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
     assert state(sim) == ends[0]
+
+
+def test_a_simulator_copy_without_arrivals_has_no_one_else_come():
+    """``copy(arrivals=False)``: those already in the building are served as before, and
+    no one who has not arrived yet comes, in the copy alone."""
+    from baselines.dqn.lookahead import Planning
+    from egcs.episode import Episode
+
+    env = egcs.parallel_env("office_4car")
+    dispatcher = make_policy("eta", env, seed=0)
+    obs, infos = env.reset(seed=0, options={"start_s": 28800.0, "end_s": 30600.0})
+    for _ in range(100):
+        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    sim = env.sim
+
+    def arrived(s):
+        return s.n_waiting + s.n_riding + s.n_finished
+
+    now = arrived(sim)
+    twin = sim.copy(arrivals=False)
+    rule = make_policy("eta", Planning(twin, env.cars), seed=0)
+    Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+    assert twin.time == env.end_s and arrived(twin) == twin.n_finished == now
+    while env.agents:
+        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    assert arrived(sim) > now + 100

@@ -1,14 +1,15 @@
-"""A guide for training only, that looks ahead on copies of the building.
+"""A guide for training, that looks ahead on copies of the building.
 
 At each decision of a car that has a choice, :class:`LookaheadGuide` plays every allowed
 action, and then its base dispatcher, for ``horizon_s`` seconds on a copy of the building
 (:meth:`egcs.sim.Simulator.copy`), and takes the action whose team cost (the env's
-reward, undiscounted) grows least. The copy holds the rest of the day, so the guide
-knows who will come when: it is an oracle, a privileged teacher in the sense of
-"learning by cheating" (Chen et al., 2019), never a dispatcher to evaluate. It shows the
-learner, through exploration and the margin loss, choices that pay later, such as where
-to wait, that no rule makes; the learner, which sees only observations, learns what such
-choices are worth on average.
+reward, undiscounted) grows least: one step of policy improvement by rollouts over the
+base rule (Bertsekas's rollout algorithm). With ``foresight`` the copy holds the rest of
+the day, so the guide knows who will come when: an oracle, a privileged teacher in the
+sense of "learning by cheating" (Chen et al., 2019), never a dispatcher to evaluate.
+Without, the copy holds only those who have arrived. Either way it reads the building,
+and plays hundreds of simulated minutes at each choice, so it guides exploration and the
+margin loss and is never shipped; the learner decides from observations alone.
 """
 
 from __future__ import annotations
@@ -35,17 +36,20 @@ class Planning:
 
 class LookaheadGuide:
     """``base`` (a heuristic's name), with each choice checked ``horizon_s`` seconds
-    ahead on the day to come.
+    ahead, on the day to come (``foresight``) or on those already there.
 
     Asked with observations, it chooses among the actions their masks allow (the
     learner's, which may be narrower than the env's); without, among the env's."""
 
     needs_observations = False
 
-    def __init__(self, env: Any, base: str, horizon_s: float, seed: int | None = 0) -> None:
+    def __init__(
+        self, env: Any, base: str, horizon_s: float, foresight: bool = True, seed: int | None = 0
+    ) -> None:
         self.env = env.unwrapped
         self.base: Policy = make_policy(base, env, seed)
         self.horizon_s = horizon_s
+        self.foresight = foresight
 
     def reset(self, seed: int | None = None) -> None:
         self.base.reset(seed)
@@ -69,7 +73,7 @@ class LookaheadGuide:
         """The team's cost over the next ``horizon_s`` seconds (or to the episode's end)
         if the cars take ``actions`` now and then follow the base dispatcher."""
         env = self.env
-        sim = env.sim.copy()
+        sim = env.sim.copy(arrivals=self.foresight)
         planning = Planning(sim, env.cars)
         base = copy.deepcopy(self.base, {id(env): planning})  # its state, on the copy
         end_s = min(env.end_s, sim.time + self.horizon_s)

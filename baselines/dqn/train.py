@@ -166,8 +166,10 @@ class DQNConfig:
     lookahead_s: float = 0.0
     """Seconds the guide looks ahead (0: it does not): at each choice it plays every
     action the learner's mask allows, then itself, for this long on a copy of the
-    building, the day to come included, and takes the cheapest
-    (``baselines.dqn.lookahead``). An oracle: it guides training only."""
+    building, and takes the cheapest (``baselines.dqn.lookahead``)."""
+    foresight: bool = True
+    """The looking-ahead guide's copies hold the day to come, so it knows who will come (an
+    oracle, for training only); else only those who have arrived."""
     margin: float = 0.1
     """DQfD's large margin on the guide's decisions (0: off), in Q's units (scaled
     returns, so it weighs more at a smaller ``reward_scale``): Q of the guide's action is
@@ -372,7 +374,7 @@ class Run:
         if hp.cars:
             return EtdDispatcher(env)
         if hp.lookahead_s:
-            return LookaheadGuide(env, hp.guide, hp.lookahead_s, hp.seed)
+            return LookaheadGuide(env, hp.guide, hp.lookahead_s, hp.foresight, hp.seed)
         return make_policy(hp.guide, env, hp.seed)
 
     # --- acting --------------------------------------------------------------------
