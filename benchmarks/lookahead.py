@@ -1,0 +1,68 @@
+"""What looking ahead is worth: a rule against the lookahead planner over it.
+
+The planner (``baselines.dqn.lookahead.LookaheadGuide``, the learner's optional guide)
+plays every allowed action, then the rule, for a horizon on copies of the building and
+takes the cheapest: with foresight the copies hold the day to come (an oracle), without
+only those who have arrived. Prints the mean over the days of each one's mean total and
+mean wait, and its wall seconds a day.
+
+    python benchmarks/lookahead.py [--config paper] [--base collective] [--seeds 900:903]
+        [--horizons 120,300,600] [--without 120,300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from collections.abc import Callable
+from statistics import fmean
+from typing import Any
+
+import egcs
+from baselines.dqn.lookahead import LookaheadGuide
+from baselines.evaluate import parse_seeds
+from baselines.policy import make_policy, play_days
+
+
+def horizons(text: str) -> list[float]:
+    return [float(h) for h in text.split(",") if h]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="paper")
+    parser.add_argument("--base", default="collective", help="the rule planned over")
+    parser.add_argument("--seeds", default="900:903")
+    parser.add_argument("--horizons", type=horizons, default=[120.0, 300.0, 600.0],
+                        help="lookahead seconds with foresight")  # fmt: skip
+    parser.add_argument("--without", type=horizons, default=[120.0, 300.0],
+                        help="lookahead seconds without foresight")  # fmt: skip
+    args = parser.parse_args()
+    config = egcs.load_config(args.config)
+    seeds = parse_seeds(args.seeds)
+    players: list[tuple[str, str, str, Callable[[Any], Any]]] = [
+        (args.base, "", "", lambda env: make_policy(args.base, env, 0))
+    ]
+    for foresight, chosen in ((True, args.horizons), (False, args.without)):
+        for h in chosen:
+            players.append(
+                ("lookahead", f"{h:g}", "yes" if foresight else "no",
+                 lambda env, h=h, f=foresight: LookaheadGuide(env, args.base, h, f))
+            )  # fmt: skip
+    print(f"{platform.machine()}, Python {platform.python_version()}")
+    print(f"{args.config}, days {args.seeds}, over {args.base}; means over the days")
+    print(f"{'dispatcher':<12}{'horizon s':>10}{'foresight':>10}{'mean total s':>14}"
+          f"{'mean wait s':>13}{'wall s/day':>12}")  # fmt: skip
+    for name, horizon, foresight, make in players:
+        start = time.perf_counter()
+        days = play_days(config, make, seeds)
+        wall = (time.perf_counter() - start) / len(days)
+        total = fmean(d["mean_total_s"] for d in days)
+        wait = fmean(d["mean_wait_s"] for d in days)
+        print(f"{name:<12}{horizon:>10}{foresight:>10}{total:>14.1f}{wait:>13.1f}{wall:>12.1f}",
+              flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
