@@ -305,7 +305,8 @@ class Simulator:
         """The building as it is now, to plan with: the copy runs on (:meth:`act`,
         :meth:`assign`, :meth:`advance`) and leaves this one as it was, the same day to
         come included, or with ``arrivals`` False no one arriving who has not arrived
-        yet (what a planner without foresight knows). What a day never changes is shared (the
+        yet (what a planner without foresight knows; the copy is then never done, and
+        runs to the ``until`` it is given). What a day never changes is shared (the
         settings, the models and the stream); a deep copy gives the same, only slower."""
         twin = shallow_copy(self)
         if not arrivals:

@@ -547,6 +547,23 @@ def test_the_lookahead_guide_takes_what_pays_later_on_a_copy_of_the_day():
     assert make_policy("collective", env).act(obs, infos) == {car: Action.IDLE}
     assert guide.act(obs, infos) == {car: Action.UP}
     assert (env.sim.time, env.sim.events, env.sim.n_waiting) == (s, 0, 0)
+    # without foresight nobody is coming: every action costs nothing, and at the tie it
+    # keeps collective's
+    blind = LookaheadGuide(env, "collective", horizon_s=300.0, foresight=False)
+    assert {a: blind.cost_of({car: a}) for a in (Action.IDLE, Action.UP)} == {
+        Action.IDLE: 0.0,
+        Action.UP: 0.0,
+    }
+    assert blind.act(obs, infos) == {car: Action.IDLE}
+
+
+def test_lookahead_needs_a_heuristic_guide_and_learned_cars(tmp_path, capsys):
+    out = tmp_path / "x"
+    hp = ["--hp", "lookahead_s=60", "--hp", "guide="]
+    assert main(["train", *SMALL, "--out", str(out), *hp]) == 2
+    message = "looks ahead over a heuristic --hp guide (naive, collective, eta), with no --hp cars"
+    assert capsys.readouterr().err == f"error: --hp lookahead_s: {message} (got 60.0)\n"
+    assert not out.exists()
 
 
 def test_a_lookahead_guide_chooses_within_the_learners_masks():

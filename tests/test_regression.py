@@ -185,16 +185,24 @@ def test_observations_are_unchanged(config, setting):
 
 
 @pytest.mark.parametrize(
-    "config, start", [("paper", 28800.0), ("office_4car", 28800.0), ("up_peak_dcs", 31000.0)]
+    "config, start, overrides",
+    [
+        ("paper", 28800.0, None),
+        ("office_4car", 28800.0, None),
+        ("up_peak_dcs", 31000.0, None),
+        ("office_4car", 28800.0, {"env.hall_sensing": "buttons", "traffic.patience_s": 60.0}),
+    ],
 )
-def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(config, start):
+def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
+    config, start, overrides
+):
     """``Simulator.copy`` (what a planner steps) is a deep copy, faster: played on mid-day
     it ends with the records a deep copy ends with, and the original, untouched by
     either, then plays on to the same end."""
     from baselines.dqn.lookahead import Planning
     from egcs.episode import Episode
 
-    env = egcs.parallel_env(config)
+    env = egcs.parallel_env(config, overrides=overrides, trace=True)
     dispatcher = make_policy("eta", env, seed=0)
     obs, infos = env.reset(seed=0, options={"start_s": start, "end_s": start + 1800.0})
     for _ in range(100):
@@ -204,7 +212,8 @@ def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
 
     def state(s):
         cars = [car.__getstate__() for car in s.cars]
-        return digest(s), s.time, s.events, s.system_person_s, s.energy_log, cars, s.queues
+        logs = s.energy_log, s.trace, s.run_loads_kg
+        return digest(s), s.time, s.events, s.system_person_s, logs, cars, s.queues, s.call_s
 
     before = copy.deepcopy(state(sim))
     ends = []

@@ -8,8 +8,10 @@ base rule (Bertsekas's rollout algorithm). With ``foresight`` the copy holds the
 the day, so the guide knows who will come when: an oracle, a privileged teacher in the
 sense of "learning by cheating" (Chen et al., 2019), never a dispatcher to evaluate.
 Without, the copy holds only those who have arrived. Either way it reads the building,
-and plays hundreds of simulated minutes at each choice, so it guides exploration and the
-margin loss and is never shipped; the learner decides from observations alone.
+and plays ``horizon_s`` of the day for every allowed action at each choice, so it guides
+exploration and the margin loss and is never shipped; the learner decides from
+observations alone. The ``dispatcher`` agent of destination control is not looked ahead
+for: it takes the base's choice.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from baselines.policy import Infos, Observations, Policy, make_policy
+from egcs.config import fail
 from egcs.episode import Episode
 from egcs.sim import BuildingView, Simulator
 
@@ -48,6 +51,8 @@ class LookaheadGuide:
     ) -> None:
         self.env = env.unwrapped
         self.base: Policy = make_policy(base, env, seed)
+        if getattr(self.base, "needs_observations", True):
+            raise fail("LookaheadGuide base", "must be a heuristic that reads the building", base)
         self.horizon_s = horizon_s
         self.foresight = foresight
 
@@ -56,6 +61,8 @@ class LookaheadGuide:
 
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
         env, sim = self.env, self.env.sim
+        # the base's own choices; a base with state (naive's claims) keeps it as if it
+        # had taken them, and each look ahead starts from that state
         chosen = dict(self.base.act(obs, infos))
         for i, agent in enumerate(env.cars):
             if not sim.cars[i].deciding:
@@ -71,7 +78,10 @@ class LookaheadGuide:
 
     def cost_of(self, actions: dict[str, int]) -> float:
         """The team's cost over the next ``horizon_s`` seconds (or to the episode's end)
-        if the cars take ``actions`` now and then follow the base dispatcher."""
+        if the cars take ``actions`` now and then follow the base dispatcher: the increase
+        of the env's running cost (person-seconds under ``system`` and ``waiting``, s²
+        under ``squared_waiting``, plus any energy weight), undiscounted, before
+        ``reward_scale``."""
         env = self.env
         sim = env.sim.copy(arrivals=self.foresight)
         planning = Planning(sim, env.cars)

@@ -226,6 +226,13 @@ class DQNConfig:
             raise fail(
                 "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
             )
+        if self.lookahead_s and (self.cars or self.guide not in REFERENCE_POLICIES):
+            heuristics = ", ".join(REFERENCE_POLICIES)
+            raise fail(
+                "--hp lookahead_s",
+                f"looks ahead over a heuristic --hp guide ({heuristics}), with no --hp cars",
+                self.lookahead_s,
+            )
         for name, (low, high, closed) in RANGES.items():
             value = getattr(self, name)
             above = value >= low if closed[0] else value > low
