@@ -399,11 +399,11 @@ class Run:
         uniform legal one)."""
         if not self.hp.lookahead_s:
             return {}
-        rows = range(b * self.n_learned, (b + 1) * self.n_learned)
+        first = b * self.n_learned
         return {
-            self.learned[j - rows.start]: {"action_mask": self.mask[j]}
-            for j in rows
-            if self.deciding[j]
+            agent: {"action_mask": self.mask[first + k]}
+            for k, agent in enumerate(self.learned)
+            if self.deciding[first + k]
         }
 
     def act(self, eps: float) -> np.ndarray:
