@@ -338,6 +338,17 @@ def test_bad_hyperparameters_are_one_line(tmp_path, capsys, hp, message):
     assert not out.exists()
 
 
+def test_park_when_covered_without_the_parking_rule_is_refused():
+    from baselines.dqn.train import DQNConfig
+    from egcs.config import ConfigError
+
+    with pytest.raises(ConfigError) as refused:
+        DQNConfig(idle_only_when_quiet=False, park_when_covered=True).check()
+    assert str(refused.value) == (
+        "--hp park_when_covered: loosens --hp idle_only_when_quiet=true (got true)"
+    )
+
+
 def test_tensorboard_logging_or_a_clear_error(tmp_path, capsys):
     import importlib.util
 
@@ -375,6 +386,45 @@ def test_the_learner_masks_are_the_envs_constrained_masks():
             assert np.array_equal(np.flatnonzero(run.mask[j] != env_mask[j]), [0])
             x = run.obs["observation"][j]
             assert x[load] == 0 and not x[moving].any()
+
+
+def test_the_parking_rule_when_covered_lets_a_car_park_only_while_another_heads_for_each_call():
+    """Two cars on 8 floors, the first empty at rest at floor 3, a lit up call at floor 5:
+    the plain rule sends it off; with ``covered`` it may park while the other car is on
+    its way (below and rising, or above, falling and empty, or open there going up), and
+    not while the other car cannot take the call on its way."""
+    import egcs
+    from baselines.dqn.parking import QuietParking
+    from egcs.env import ElevatorEnv
+
+    cfg = egcs.load_config("paper", {"building.cars": 2, "env.observation": "group"})
+    layout = ElevatorEnv(cfg).observe.layout
+    at = {name: i for i, name in enumerate(layout)}
+
+    def observation(other: dict[str, float]) -> np.ndarray:
+        x = np.zeros(len(layout), dtype=np.float32)
+        x[at["position"]] = 2 / 7
+        x[at["hall_up_5"]] = 1.0
+        for name, value in other.items():
+            x[at[f"other_1_{name}"]] = value
+        return x
+
+    cases = [  # the other car, and whether the first may park
+        ({"position": 0 / 7, "moving_up": 1}, True),  # below, rising
+        ({"position": 6 / 7, "moving_down": 1}, True),  # above, falling, empty
+        ({"position": 6 / 7, "moving_down": 1, "load": 0.3}, False),  # loaded: not its way
+        ({"position": 6 / 7, "moving_up": 1}, False),  # above, rising away
+        ({"position": 4 / 7, "doors_open": 1, "indicator_up": 1}, True),  # serving it
+        ({"position": 4 / 7, "doors_open": 1, "indicator_down": 1}, False),  # the other way
+        ({"position": 4 / 7}, False),  # at rest there, doors closed
+    ]
+    everything = np.ones((len(cases), 5), dtype=np.int8)
+    obs = np.stack([observation(other) for other, _ in cases])
+    plain = QuietParking(layout, 8)(obs, everything)
+    covered = QuietParking(layout, 8, covered=True)(obs, everything)
+    assert not plain[:, 0].any() and plain[:, 1:].all()
+    assert covered[:, 0].tolist() == [may_park for _, may_park in cases]
+    assert covered[:, 1:].all()
 
 
 def test_the_learner_sees_the_reward_scaled_once(tmp_path):

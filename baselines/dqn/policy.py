@@ -67,8 +67,10 @@ class DQNPolicy:
         space = env.observation_space(agent)["observation"]
         networks = build_networks(payload, space, env.action_space(agent).n)
         parking = None
-        if payload["hyperparameters"]["idle_only_when_quiet"] and cars is None:
-            parking = QuietParking(payload["layout"], config.building.floors)
+        hp = payload["hyperparameters"]
+        if hp["idle_only_when_quiet"] and cars is None:
+            covered = hp.get("park_when_covered", False)  # older files have no key
+            parking = QuietParking(payload["layout"], config.building.floors, covered)
         return cls(env, networks, parking, cars)
 
     def reset(self, seed: int | None = None) -> None:

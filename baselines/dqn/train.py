@@ -187,6 +187,9 @@ class DQNConfig:
     """On top of the env's mask, a learned empty car at rest parks only while no hall
     button is lit (``baselines.dqn.parking``; needs the ``group`` observation; with
     ``cars`` set no car is learned, and it does nothing)."""
+    park_when_covered: bool = False
+    """Loosens that rule: such a car may also park while every lit call is on another
+    car's way (moving towards it and free to open for it) or being served there."""
     eval_every: int = 25_000
     """Building steps between evaluations and checkpoints."""
     eval_seeds: tuple[int, ...] = HELD_OUT_SEEDS
@@ -226,6 +229,8 @@ class DQNConfig:
             raise fail(
                 "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
             )
+        if self.park_when_covered and not self.idle_only_when_quiet:
+            raise fail("--hp park_when_covered", "loosens --hp idle_only_when_quiet=true", True)
         if self.lookahead_s and (self.cars or self.guide not in REFERENCE_POLICIES):
             heuristics = ", ".join(REFERENCE_POLICIES)
             raise fail(
@@ -342,7 +347,7 @@ class Run:
         self.parking = None
         if hp.idle_only_when_quiet and not hp.cars:
             layout = self.buildings[0].observe.layout
-            self.parking = QuietParking(layout, config.building.floors)
+            self.parking = QuietParking(layout, config.building.floors, hp.park_when_covered)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in networks]
         self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma, hp.n_step)
