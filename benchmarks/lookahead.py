@@ -3,11 +3,13 @@
 The planner (``baselines.dqn.lookahead.LookaheadGuide``, the learner's optional guide)
 plays every allowed action, then the rule, for a horizon on copies of the building and
 takes the cheapest: with foresight the copies hold the day to come (an oracle), without
-only those who have arrived. Prints the mean over the days of each one's mean total and
-mean wait, and its wall seconds a day.
+only those who have arrived. Each plays under every mask of ``--masks``: ``legal`` (what
+the building allows) and ``constrained`` (Crites & Barto's constraints, the learner's
+mask). Prints the mean over the days of each one's mean total, mean wait and worst
+total time, and its wall seconds a day.
 
     python benchmarks/lookahead.py [--config paper] [--base collective] [--seeds 900:903]
-        [--horizons 120,300,600] [--without 120,300]
+        [--horizons 120,300,600] [--without 120,300] [--masks legal,constrained]
 """
 
 from __future__ import annotations
@@ -38,8 +40,10 @@ def main() -> None:
                         help="lookahead seconds with foresight")  # fmt: skip
     parser.add_argument("--without", type=horizons, default=[120.0, 300.0],
                         help="lookahead seconds without foresight")  # fmt: skip
+    parser.add_argument("--masks", type=lambda text: text.split(","),
+                        default=["legal", "constrained"],
+                        help="env.action_mask values to play under")  # fmt: skip
     args = parser.parse_args()
-    config = egcs.load_config(args.config)
     seeds = parse_seeds(args.seeds)
     players: list[tuple[str, str, str, Callable[[Any], Any]]] = [
         (args.base, "", "", lambda env: make_policy(args.base, env, 0))
@@ -50,18 +54,22 @@ def main() -> None:
                 ("lookahead", f"{h:g}", "yes" if foresight else "no",
                  lambda env, h=h, f=foresight: LookaheadGuide(env, args.base, h, f))
             )  # fmt: skip
-    print(f"{platform.machine()}, Python {platform.python_version()}")
+    build = "compiled" if egcs.compiled else "Python"
+    print(f"{platform.machine()}, Python {platform.python_version()}, egcs {build}")
     print(f"{args.config}, days {args.seeds}, over {args.base}; means over the days")
-    print(f"{'dispatcher':<12}{'horizon s':>10}{'foresight':>10}{'mean total s':>14}"
-          f"{'mean wait s':>13}{'wall s/day':>12}")  # fmt: skip
-    for name, horizon, foresight, make in players:
-        start = time.perf_counter()
-        days = play_days(config, make, seeds)
-        wall = (time.perf_counter() - start) / len(days)
-        total = fmean(d["mean_total_s"] for d in days)
-        wait = fmean(d["mean_wait_s"] for d in days)
-        print(f"{name:<12}{horizon:>10}{foresight:>10}{total:>14.1f}{wait:>13.1f}{wall:>12.1f}",
-              flush=True)  # fmt: skip
+    print(f"{'mask':<13}{'dispatcher':<12}{'horizon s':>10}{'foresight':>10}"
+          f"{'mean total s':>14}{'mean wait s':>13}{'max total s':>13}"
+          f"{'wall s/day':>12}")  # fmt: skip
+    for mask in args.masks:
+        config = egcs.load_config(args.config, {"env.action_mask": mask})
+        for name, horizon, foresight, make in players:
+            start = time.perf_counter()
+            days = play_days(config, make, seeds)
+            wall = (time.perf_counter() - start) / len(days)
+            keys = ("mean_total_s", "mean_wait_s", "max_total_s")
+            total, wait, worst = (fmean(d[key] for d in days) for key in keys)
+            print(f"{mask:<13}{name:<12}{horizon:>10}{foresight:>10}{total:>14.1f}{wait:>13.1f}"
+                  f"{worst:>13.1f}{wall:>12.1f}", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
