@@ -57,7 +57,9 @@ TARGETS = {
     "crites_barto": Target("crites_barto", hp=SQUARED),
     "crites_barto_independent": Target("crites_barto", algo="independent", hp=SQUARED),
     "crites_barto_buttons": Target("crites_barto", BUTTONS, hp=SQUARED),
-    "up_peak": Target("up_peak", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
+    "up_peak": Target(
+        "up_peak", training=WAITING, hp={"eval_metric": "mean_wait_s", "park_when_covered": True}
+    ),
     "up_peak_dcs": Target("up_peak_dcs", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
     "heavy_day": Target("heavy_day", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
 }

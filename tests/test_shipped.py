@@ -56,3 +56,35 @@ def test_models_lists_every_shipped_model(capsys):
 def test_an_unknown_model_name_is_one_line_naming_the_shipped_ones():
     with pytest.raises(ConfigError, match=r"shipped: .*paper.* \(got 'dqn:nope'\)"):
         check_policy_name("dqn:nope")
+
+
+def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
+    """``benchmarks/learning.py``'s ``TARGETS`` (what ``make models`` trains) name every
+    shipped model, with the config and hyperparameters its checkpoint records (a field
+    an older checkpoint lacks must be at its default)."""
+    import dataclasses
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    from baselines.dqn.train import DQNConfig, training_config
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "learning.py"
+    spec = importlib.util.spec_from_file_location("learning", path)
+    learning = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = learning  # for its dataclasses
+    spec.loader.exec_module(learning)
+    assert set(learning.TARGETS) == set(SHIPPED)
+    for name, target in learning.TARGETS.items():
+        payload = load_model(SHIPPED[name])
+        hp = DQNConfig(algo=target.algo, steps=target.steps)
+        hp = hp.replace({**learning.AS_SHIPPED, **target.hp})
+        config = load_config(target.config, {**target.settings, **target.training})
+        trained = load_config(payload["config"]).to_dict()  # older files: defaults filled in
+        assert trained == training_config(config, hp).to_dict(), name
+        expected = dataclasses.asdict(hp)
+        recorded = {
+            key: payload["hyperparameters"].get(key, value) for key, value in expected.items()
+        }
+        recorded = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
+        assert recorded == expected, name
