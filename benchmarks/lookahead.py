@@ -25,6 +25,7 @@ import egcs
 from baselines.dqn.lookahead import LookaheadGuide
 from baselines.evaluate import parse_seeds
 from baselines.policy import make_policy, play_days
+from egcs.masks import MASKS
 
 
 def horizons(text: str) -> list[float]:
@@ -44,6 +45,9 @@ def main() -> None:
                         default=["legal", "constrained"],
                         help="env.action_mask values to play under")  # fmt: skip
     args = parser.parse_args()
+    unknown = sorted(set(args.masks) - set(MASKS))
+    if unknown:
+        parser.error(f"--masks: each must be one of {', '.join(MASKS)} (got {unknown[0]!r})")
     seeds = parse_seeds(args.seeds)
     players: list[tuple[str, str, str, Callable[[Any], Any]]] = [
         (args.base, "", "", lambda env: make_policy(args.base, env, 0))

@@ -345,7 +345,7 @@ def test_park_when_covered_without_the_parking_rule_is_refused():
     with pytest.raises(ConfigError) as refused:
         DQNConfig(idle_only_when_quiet=False, park_when_covered=True).check()
     assert str(refused.value) == (
-        "--hp park_when_covered: loosens --hp idle_only_when_quiet=true (got true)"
+        "--hp park_when_covered: needs --hp idle_only_when_quiet=true (got true)"
     )
 
 
@@ -389,10 +389,11 @@ def test_the_learner_masks_are_the_envs_constrained_masks():
 
 
 def test_the_parking_rule_when_covered_lets_a_car_park_only_while_another_heads_for_each_call():
-    """Two cars on 8 floors, the first empty at rest at floor 3, a lit up call at floor 5:
+    """Two cars on 8 floors, the first empty at rest at floor 3, a lit call at floor 5:
     the plain rule sends it off; with ``covered`` it may park while the other car is on
-    its way (below and rising, or above, falling and empty, or open there going up), and
-    not while the other car cannot take the call on its way."""
+    the call's way (moving towards it, empty or going the call's way, or open there with
+    the call's indicator), and not while the other car cannot take the call on its way,
+    nor while any other lit call is nobody's way."""
     import egcs
     from baselines.dqn.parking import QuietParking
     from egcs.env import ElevatorEnv
@@ -401,29 +402,41 @@ def test_the_parking_rule_when_covered_lets_a_car_park_only_while_another_heads_
     layout = ElevatorEnv(cfg).observe.layout
     at = {name: i for i, name in enumerate(layout)}
 
-    def observation(other: dict[str, float]) -> np.ndarray:
+    def observation(other: dict[str, float], calls: tuple[str, ...]) -> np.ndarray:
         x = np.zeros(len(layout), dtype=np.float32)
         x[at["position"]] = 2 / 7
-        x[at["hall_up_5"]] = 1.0
+        for call in calls:
+            x[at[call]] = 1.0
         for name, value in other.items():
             x[at[f"other_1_{name}"]] = value
         return x
 
-    cases = [  # the other car, and whether the first may park
-        ({"position": 0 / 7, "moving_up": 1}, True),  # below, rising
-        ({"position": 6 / 7, "moving_down": 1}, True),  # above, falling, empty
-        ({"position": 6 / 7, "moving_down": 1, "load": 0.3}, False),  # loaded: not its way
-        ({"position": 6 / 7, "moving_up": 1}, False),  # above, rising away
-        ({"position": 4 / 7, "doors_open": 1, "indicator_up": 1}, True),  # serving it
-        ({"position": 4 / 7, "doors_open": 1, "indicator_down": 1}, False),  # the other way
-        ({"position": 4 / 7}, False),  # at rest there, doors closed
+    up, down = ("hall_up_5",), ("hall_down_5",)
+    loaded = {"load": 0.3}
+    cases = [  # the lit calls, the other car, and whether the first may park
+        (up, {"position": 0 / 7, "moving_up": 1}, True),  # below, rising
+        (up, {"position": 6 / 7, "moving_down": 1}, True),  # above, falling, empty
+        (up, {"position": 6 / 7, "moving_down": 1, **loaded}, False),  # not its way
+        (up, {"position": 6 / 7, "moving_up": 1}, False),  # above, rising away
+        (up, {"position": 4 / 7, "doors_open": 1, "indicator_up": 1}, True),  # serving it
+        (up, {"position": 4 / 7, "doors_open": 1, "indicator_down": 1}, False),  # other way
+        (up, {"position": 4 / 7}, False),  # at rest there, doors closed
+        (up, {"position": 4 / 7, "doors_open": 1}, False),  # open there, no indicator
+        (down, {"position": 6 / 7, "moving_down": 1, **loaded}, True),  # above, falling
+        (down, {"position": 0 / 7, "moving_up": 1}, True),  # below, rising, empty
+        (down, {"position": 0 / 7, "moving_up": 1, **loaded}, False),  # not its way
+        (down, {"position": 0 / 7, "moving_down": 1}, False),  # below, falling away
+        (down, {"position": 4 / 7, "doors_open": 1, "indicator_down": 1}, True),
+        (down, {"position": 4 / 7, "doors_open": 1, "indicator_up": 1}, False),
+        # every lit call must be covered: the down call at 5 is, the up call at 2 is not
+        (("hall_down_5", "hall_up_2"), {"position": 6 / 7, "moving_down": 1, **loaded}, False),
     ]
     everything = np.ones((len(cases), 5), dtype=np.int8)
-    obs = np.stack([observation(other) for other, _ in cases])
+    obs = np.stack([observation(other, calls) for calls, other, _ in cases])
     plain = QuietParking(layout, 8)(obs, everything)
     covered = QuietParking(layout, 8, covered=True)(obs, everything)
     assert not plain[:, 0].any() and plain[:, 1:].all()
-    assert covered[:, 0].tolist() == [may_park for _, may_park in cases]
+    assert covered[:, 0].tolist() == [may_park for _, _, may_park in cases]
     assert covered[:, 1:].all()
 
 

@@ -73,7 +73,10 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     spec = importlib.util.spec_from_file_location("learning", path)
     learning = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = learning  # for its dataclasses
-    spec.loader.exec_module(learning)
+    try:
+        spec.loader.exec_module(learning)
+    finally:
+        del sys.modules[spec.name]
     assert set(learning.TARGETS) == set(SHIPPED)
     for name, target in learning.TARGETS.items():
         payload = load_model(SHIPPED[name])

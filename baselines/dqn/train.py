@@ -230,7 +230,11 @@ class DQNConfig:
                 "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
             )
         if self.park_when_covered and not self.idle_only_when_quiet:
-            raise fail("--hp park_when_covered", "loosens --hp idle_only_when_quiet=true", True)
+            raise fail(
+                "--hp park_when_covered",
+                "needs --hp idle_only_when_quiet=true",
+                self.park_when_covered,
+            )
         if self.lookahead_s and (self.cars or self.guide not in REFERENCE_POLICIES):
             heuristics = ", ".join(REFERENCE_POLICIES)
             raise fail(
