@@ -310,7 +310,7 @@ class Simulator:
         settings, the models and the stream); a deep copy gives the same, only slower."""
         twin = shallow_copy(self)
         if not arrivals:
-            twin._arrivals = self._arrivals[: self._next_arrival] + [-1]  # -1: the end
+            twin._arrivals, twin._next_arrival = [-1], 0  # -1: the end
         twin.cars = [car.copy() for car in self.cars]
         twin.energy_log = self.energy_log[:]
         twin.trace = None if self.trace is None else self.trace[:]

@@ -13,7 +13,8 @@ behind any wrapper.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from egcs.sim import Action
 
 #: Positions within this (in shaft fractions) are the same floor.
 SAME_FLOOR = 1e-4
+#: What the covered rule reads of each other car.
+OTHER_FEATURES = ("position", "load", "moving_up", "moving_down", "doors_open",
+                  "indicator_up", "indicator_down")  # fmt: skip
 
 
 class QuietParking:
@@ -41,11 +45,20 @@ class QuietParking:
             ) from None
         self.covered = covered
         self.floor_position = np.linspace(0.0, 1.0, floors)  # as the encoding puts floors
-        names = ("position", "load", "moving_up", "moving_down", "doors_open",
-                 "indicator_up", "indicator_down")  # fmt: skip
         others = sorted({name.split("_")[1] for name in layout if name.startswith("other_")})
-        #: per other car, the columns of ``names``
-        self.others = [[index[f"other_{j}_{name}"] for name in names] for j in others]
+        #: per other car, its columns by feature name
+        self.others = [{x: index[f"other_{j}_{x}"] for x in OTHER_FEATURES} for j in others]
+
+    @classmethod
+    def of(
+        cls, hyperparameters: Mapping[str, Any], layout: Sequence[str], floors: int
+    ) -> QuietParking | None:
+        """The rule a learner trained with ``hyperparameters`` (``DQNConfig``'s fields, as
+        a checkpoint records them) plays by, or None: off, or no car is learned."""
+        hp = hyperparameters
+        if not hp["idle_only_when_quiet"] or hp.get("cars"):
+            return None
+        return cls(layout, floors, hp.get("park_when_covered", False))  # older files: off
 
     def __call__(self, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
         """``masks`` (bool, one row per observation) without IDLE for an empty car at rest
@@ -70,13 +83,11 @@ class QuietParking:
         floor = self.floor_position[None, :]
         shape = (len(obs), len(self.floor_position))
         up, down = np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
-        for columns in self.others:
-            pos, load, rising, falling, doors, ind_up, ind_down = (
-                obs[:, c][:, None] for c in columns
-            )
-            below, above = pos < floor - SAME_FLOOR, pos > floor + SAME_FLOOR
-            empty, rising, falling = load == 0, rising > 0, falling > 0
-            there = (doors > 0) & ~below & ~above
-            up |= rising & below | falling & above & empty | there & (ind_up > 0)
-            down |= falling & above | rising & below & empty | there & (ind_down > 0)
+        for car in self.others:
+            x = {name: obs[:, column][:, None] for name, column in car.items()}
+            below, above = x["position"] < floor - SAME_FLOOR, x["position"] > floor + SAME_FLOOR
+            rising, falling, empty = x["moving_up"] > 0, x["moving_down"] > 0, x["load"] == 0
+            there = (x["doors_open"] > 0) & ~below & ~above
+            up |= rising & below | falling & above & empty | there & (x["indicator_up"] > 0)
+            down |= falling & above | rising & below & empty | there & (x["indicator_down"] > 0)
         return up, down

@@ -66,11 +66,8 @@ class DQNPolicy:
         agent = DISPATCHER if cars is not None else env.possible_agents[0]
         space = env.observation_space(agent)["observation"]
         networks = build_networks(payload, space, env.action_space(agent).n)
-        parking = None
-        hp = payload["hyperparameters"]
-        if hp["idle_only_when_quiet"] and cars is None:
-            covered = hp.get("park_when_covered", False)  # older files have no key
-            parking = QuietParking(payload["layout"], config.building.floors, covered)
+        hp, layout = payload["hyperparameters"], payload["layout"]
+        parking = QuietParking.of(hp, layout, config.building.floors)
         return cls(env, networks, parking, cars)
 
     def reset(self, seed: int | None = None) -> None:

@@ -348,10 +348,8 @@ class Run:
         self.learner = Learner(networks, hp.learning_rate, hp.max_grad_norm, hp.tau, hp.margin)
         self.remote: LearnerProcess | None = None  # the learner's process, while training
         self.guides = [self.make_guide(env.unwrapped) for env in self.buildings if hp.guide]
-        self.parking = None
-        if hp.idle_only_when_quiet and not hp.cars:
-            layout = self.buildings[0].observe.layout
-            self.parking = QuietParking(layout, config.building.floors, hp.park_when_covered)
+        layout = self.buildings[0].observe.layout
+        self.parking = QuietParking.of(dataclasses.asdict(hp), layout, config.building.floors)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
         self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in networks]
         self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma, hp.n_step)
