@@ -72,8 +72,6 @@ class GroupDispatcher:
 
     def reset(self, seed: int | None = None) -> None:
         self.assigned: dict[Stop, set[int]] = {}
-        #: calls a car left with people still waiting -> how many that car left with
-        self.left_behind: dict[Stop, int] = {}
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
         """Every car's action; with observations, kept within their masks (a trainer's
@@ -89,8 +87,6 @@ class GroupDispatcher:
                 for call in building.calls_for(car.index):
                     self.assigned.setdefault(Stop(*call), set()).add(car.index)
         else:
-            if building.hall_sensing == "buttons":
-                self.watch_departures(building, cars)
             self.assigned = self.assign(building, cars)
         actions = {
             agent: obey(self.steer(building, car), obs.get(agent, {}).get("action_mask"))
@@ -100,26 +96,12 @@ class GroupDispatcher:
         }
         return assign_registering(building, actions, obs)
 
-    def watch_departures(self, building: BuildingView, cars: list[CarView]) -> None:
-        """Under ``buttons``: note the calls a car has just left with people waiting (its
-        doors closed at that call this instant and the button was registered anew)."""
-        lit = {Stop(*c) for c in building.hall_calls()}
-        self.left_behind = {c: n for c, n in self.left_behind.items() if c in lit}
-        for car in cars:
-            call = Stop(car.floor, car.direction)
-            if (
-                car.deciding
-                and car.phase == Phase.STOPPED
-                and call in lit
-                and building.call_age_s(call.floor, call.direction) == 0.0
-            ):
-                self.left_behind[call] = car.persons
-
     def demand(self, building: BuildingView, call: Stop) -> float:
         """How many people the group believes wait at ``call``."""
         if building.hall_sensing == "counts":
             return building.waiting(call.floor, call.direction)
-        return self.left_behind.get(call, 1)
+        left_with = building.left_with(call.floor, call.direction)
+        return left_with if left_with >= 0 else 1
 
     def assign(self, building: BuildingView, cars: list[CarView]) -> dict[Stop, set[int]]:
         """Give each hall call, oldest first, to the cheapest car; while more people wait

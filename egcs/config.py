@@ -25,7 +25,7 @@ CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 KINEMATICS = ("constant", "trapezoid")
 PROFILES = ("three_peak", "down_peak", "up_peak", "uniform", "csv")
-OBSERVATIONS = ("paper", "group")
+OBSERVATIONS = ("paper", "group", "group_lean")
 REWARDS = ("system", "waiting", "squared_waiting")
 ILLEGAL_ACTIONS = ("noop", "raise")
 HALL_SENSING = ("counts", "buttons")

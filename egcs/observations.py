@@ -10,10 +10,11 @@ called with the simulator to return one vector per car.
     floors 1..F. Under destination control a car's hall buttons are its own passengers'
     calls.
 
-``group`` (normalised to [0, 1] except the clock's [-1, 1]; n(9 + F) + 4F + 2 floats,
-2F more under ``env.hall_sensing: counts`` and 2nF more under destination control). The
-car's own block (9 + F, or 9 + 3F with pickups), what the group knows of the halls, every
-other car's block, the clock:
+``group`` (normalised to [0, 1] except the clock's [-1, 1]; n(11 + F) + 6F + 2 floats,
+and 2nF more under destination control). The car's own block (11 + F, or 11 + 3F with
+pickups), what the group knows of the halls, every other car's block, the clock. It
+holds all that the heuristics read (``baselines.group``), under either
+``env.hall_sensing``, and nothing more:
     ======================  =====  ========================================================
     ``position``            1      (position - 1) / (F - 1)
     ``indicator_up/down``   2      the car's direction indicator
@@ -22,25 +23,39 @@ other car's block, the clock:
     ``doors_left``          1      seconds left of that door cycle / door_time_s (≤ 1)
     ``load``                1      load_kg / capacity_kg
     ``deciding``            1      1 at a decision point
+    ``persons``             1      riders / capacity_persons (else / capacity_kg / 75 kg;
+                                   ≤ 1)
+    ``busy_left``           1      s / (s + door_time_s), s the seconds until the car's
+                                   door cycle, braking or turn ends (0 while it runs on)
     ``car_call_k``          F      a rider is bound for floor k (its committed stops)
     ``pickup_up/down_k``    2F     destination control only: the passengers assigned to
-                                   this car waiting at floor k going up / down, in car
-                                   loads (≤ 1); their destinations become car calls as
-                                   they board
+                                   this car waiting at floor k going up / down, as
+                                   ``hall_up_count_k`` counts; their destinations become
+                                   car calls as they board
     ``hall_up_k``           F      the up button at floor k is lit
     ``hall_down_k``         F      the down button at floor k is lit
-    ``hall_up_age_k``       F      how long floor k's up call has waited / 300 s (≤ 1): the
-                                   oldest waiter's wait (``counts``) or the time since the
-                                   button was registered (``buttons``)
+    ``hall_up_age_k``       F      a / (a + 300 s), a how long floor k's up call has
+                                   waited: the oldest waiter's wait (``counts``) or the
+                                   time since the button was registered (``buttons``)
     ``hall_down_age_k``     F      the same for down
-    ``hall_up_count_k``     F      ``counts`` only: how many wait, in car loads (≤ 1; a car
-                                   load is the persons a car holds, 75 kg each by weight)
-    ``hall_down_count_k``   F      the same for down
-    ``other_j_*``        (n-1)(9+F) the other cars' own blocks (9 + 3F each with pickups),
+    ``hall_up_count_k``     F      ``counts``: p / (p + L), p how many wait and L a car
+                                   load (the persons a car holds, 75 kg each by weight)
+    ``hall_up_left_k``      F      ``buttons``: while the call is lit anew because a car
+                                   left people waiting, (r + 1) / (P + 1) (≤ 1), r the
+                                   riders that car left with, P as for ``persons`` (0
+                                   otherwise)
+    ``hall_down_count_k``,  F      the same for down
+    ``hall_down_left_k``
+    ``other_j_*``     (n-1)(11+F)  the other cars' own blocks (11 + 3F each with pickups),
                                    in index order after this one (``other_1_position`` …
                                    ``other_1_car_call_F``)
     ``clock_sin/cos``       2      time of day on the 24-hour circle
     ======================  =====  ========================================================
+
+``group_lean`` (n(9 + F) + 4F + 2 floats, 2F more under ``counts``; what the models
+shipped before the ``group`` encoding held all the heuristics read were trained on): the
+same without ``persons``, ``busy_left`` and ``hall_*_left_k``, ages as a / 300 s and
+counts and pickups as p / L, each capped at 1.
 """
 
 from __future__ import annotations
@@ -69,19 +84,23 @@ def hall_queues(sim: Simulator) -> list[list[int]]:
     return sim.queues[Direction.UP][1:] + sim.queues[Direction.DOWN][1:]
 
 
-def hall_ages(sim: Simulator, queues: list[list[int]]) -> list[float]:
-    """How long each hall call (``queues``: :func:`hall_queues`) has waited, /
-    AGE_SCALE_S and capped at 1 (0 where dark), as ``env.hall_sensing`` lets the group
-    know it: the oldest waiter's wait with ``counts``, the time since the button was
-    registered with ``buttons`` (the :func:`egcs.sim.call_age_s` of every call)."""
+def hall_ages_s(sim: Simulator, queues: list[list[int]]) -> list[float]:
+    """How long each hall call (``queues``: :func:`hall_queues`) has waited, seconds (0
+    where dark), as ``env.hall_sensing`` lets the group know it: the oldest waiter's
+    wait with ``counts``, the time since the button was registered with ``buttons`` (the
+    :func:`egcs.sim.call_age_s` of every call)."""
     t = sim.time
     if sim.config.env.hall_sensing == "counts":
         arrival = sim.arrival_s
         since = [arrival[q[0]] if q else t for q in queues]
     else:
         since = sim.call_s[Direction.UP][1:] + sim.call_s[Direction.DOWN][1:]
-    ages = zip(queues, since, strict=True)
-    return [min((t - s) / AGE_SCALE_S, 1.0) if q else 0.0 for q, s in ages]
+    return [t - s if q else 0.0 for q, s in zip(queues, since, strict=True)]
+
+
+def squash(x: float, scale: float) -> float:
+    """x / (x + scale): 0 at 0, 0.5 at ``scale``, below 1 for any x >= 0, losing nothing."""
+    return x / (x + scale)
 
 
 def car_load_persons(config: Config) -> float:
@@ -153,6 +172,8 @@ class PaperObservation:
 class GroupObservation:
     """Normalised per-car features plus what a car needs to cooperate (see module doc)."""
 
+    #: ``group_lean``: without the features only the heuristics read before, and capped
+    lean: ClassVar[bool] = False
     OWN: ClassVar[tuple[str, ...]] = (
         "position",
         "indicator_up",
@@ -164,6 +185,8 @@ class GroupObservation:
         "load",
         "deciding",
     )
+    #: the own features ``group`` adds to ``group_lean``'s
+    FULL: ClassVar[tuple[str, ...]] = ("persons", "busy_left")
 
     def __init__(self, config: Config) -> None:
         floors, n = config.building.floors, config.building.cars
@@ -171,9 +194,12 @@ class GroupObservation:
         self.counts = config.env.hall_sensing == "counts"
         if self.counts:
             halls += ("hall_up_count", "hall_down_count")
+        elif not self.lean:
+            halls += ("hall_up_left", "hall_down_left")
         self.car_load = car_load_persons(config)
         self.destination_control = config.destination_control
-        block = [*self.OWN, *(f"car_call_{k}" for k in range(1, floors + 1))]
+        own = self.OWN if self.lean else self.OWN + self.FULL
+        block = [*own, *(f"car_call_{k}" for k in range(1, floors + 1))]
         if self.destination_control:
             block += [f"pickup_{d}_{k}" for d in ("up", "down") for k in range(1, floors + 1)]
         self.layout = (
@@ -186,6 +212,10 @@ class GroupObservation:
         low[-2:] = -1.0
         self.space = spaces.Box(low, np.ones(len(self.layout), dtype=np.float32))
         self.capacity_kg = config.car.capacity_kg
+        #: the riders a car can hold: its person capacity, else its weight in nominal
+        #: passengers
+        persons = config.car.capacity_persons
+        self.capacity_persons = persons or config.car.capacity_kg / NOMINAL_PASSENGER_KG
         self.door_time_s = config.car.door_time_s
         self.span = floors - 1
         self.own = len(block)  # own features, car buttons and (destination control) pickups
@@ -197,7 +227,7 @@ class GroupObservation:
         """Each car's own features followed by its car buttons and, under destination control,
         its pickups (one row per car)."""
         t, span, door, cap = sim.time, self.span, self.door_time_s, self.capacity_kg
-        up, down, doors = Direction.UP, Direction.DOWN, Phase.DOORS
+        up, down, doors, moving = Direction.UP, Direction.DOWN, Phase.DOORS, Phase.MOVING
         rows = []
         for i, car in enumerate(sim.cars):
             open_ = car.phase == doors
@@ -211,25 +241,41 @@ class GroupObservation:
                 min((car.busy_until_s - t) / door, 1.0) if open_ else 0.0,
                 min(car.load_kg / cap, 1.0),
                 car.deciding,
-                *car_buttons(car),
             ]
+            if not self.lean:
+                busy = 0.0 if car.phase == moving else max(0.0, car.busy_until_s - t)
+                persons = min(len(car.riders) / self.capacity_persons, 1.0)
+                row += [persons, squash(busy, door)]
+            row += car_buttons(car)
             if self.destination_control:
                 row += self.loads(car_pickups(car))
             rows.append(row)
         return np.array(rows, dtype=np.float64)
 
     def halls(self, sim: Simulator) -> list[float]:
-        """The hall features shared by every car: buttons, ages, and counts if sensed."""
+        """The hall features shared by every car: buttons and ages, then counts (if
+        sensed) or who was left behind."""
         queues = hall_queues(sim)
-        features = lit(map(len, queues)) + hall_ages(sim, queues)
+        ages = hall_ages_s(sim, queues)
+        if self.lean:
+            features = lit(map(len, queues)) + [min(a / AGE_SCALE_S, 1.0) for a in ages]
+        else:
+            features = lit(map(len, queues)) + [squash(a, AGE_SCALE_S) for a in ages]
         if self.counts:
             features += self.loads(map(len, queues))
+        elif not self.lean:
+            left = sim.left_with[Direction.UP][1:] + sim.left_with[Direction.DOWN][1:]
+            slots = self.capacity_persons + 1
+            pairs = zip(queues, left, strict=True)
+            features += [min((r + 1) / slots, 1.0) if q and r >= 0 else 0.0 for q, r in pairs]
         return features
 
     def loads(self, persons: Iterable[int]) -> list[float]:
-        """Head counts in car loads, each capped at 1."""
+        """Head counts in car loads: p / (p + L), or with ``lean`` p / L capped at 1."""
         load = self.car_load
-        return [min(n / load, 1.0) for n in persons]
+        if self.lean:
+            return [min(n / load, 1.0) for n in persons]
+        return [squash(n, load) for n in persons]
 
     def __call__(self, sim: Simulator) -> list[np.ndarray]:
         out = np.empty((len(sim.cars), len(self.layout)), dtype=np.float32)
@@ -242,13 +288,21 @@ class GroupObservation:
 
 
 @mypyc_attr(allow_interpreted_subclasses=True)
+class LeanGroupObservation(GroupObservation):
+    """``group_lean``: the ``group`` encoding the earlier shipped models were trained on."""
+
+    lean: ClassVar[bool] = True
+
+
+@mypyc_attr(allow_interpreted_subclasses=True)
 class GlobalState:
     """The whole building for centralised learners: every car's own ``group`` features
     and car buttons, then the hall features (as ``env.hall_sensing`` reveals them) and the
     clock."""
 
     def __init__(self, config: Config) -> None:
-        self.group = GroupObservation(config)
+        lean = config.observation == "group_lean"
+        self.group = (LeanGroupObservation if lean else GroupObservation)(config)
         self.cars_size = config.building.cars * self.group.own
         size = self.cars_size + self.group.hall - self.group.own + 2
         low = np.zeros(size, dtype=np.float32)
@@ -294,4 +348,8 @@ class DispatcherObservation:
         return x
 
 
-OBSERVATIONS = {"paper": PaperObservation, "group": GroupObservation}
+OBSERVATIONS = {
+    "paper": PaperObservation,
+    "group": GroupObservation,
+    "group_lean": LeanGroupObservation,
+}

@@ -271,6 +271,9 @@ class Simulator:
             [math.nan] * (self.floors + 1),
             [math.nan] * (self.floors + 1),
         ]
+        #: left_with[direction][floor]: while that call is lit anew because a car left
+        #: people waiting there, the riders that car left with; -1 otherwise
+        self.left_with: list[list[int]] = [[], [-1] * (self.floors + 1), [-1] * (self.floors + 1)]
         self.n_waiting = 0
         self.n_riding = 0
         self.n_finished = 0  # delivered or abandoned
@@ -321,6 +324,7 @@ class Simulator:
         twin.alight_s = self.alight_s[:]
         twin.queues = [[queue[:] for queue in row] for row in self.queues]
         twin.call_s = [row[:] for row in self.call_s]
+        twin.left_with = [row[:] for row in self.left_with]
         twin._queue = self._queue[:]
         twin._view = BuildingView(twin)
         return twin
@@ -708,6 +712,7 @@ class Simulator:
                 self._charge(car, self.energy.door_w * (self.time - car.doors_since_s))
                 if self.queues[car.direction][car.floor]:  # left waiting: pressed anew
                     self.call_s[car.direction][car.floor] = self.time
+                    self.left_with[car.direction][car.floor] = len(car.riders)
             car.phase = _STOPPED
             if car.asleep:
                 car.asleep = False
@@ -788,6 +793,7 @@ class Simulator:
             seen = self._wake_on_every_arrival or not queue  # counted, or a button lights
             if not queue:
                 self.call_s[sense][floor] = self.time
+                self.left_with[sense][floor] = -1
             queue.append(pid)
             if assigned is not None:
                 self.cars[assigned].pickups[sense][floor] += 1
@@ -1001,6 +1007,11 @@ class BuildingView:
         """How long this call has waited (0 if the button is dark): with ``counts`` the
         oldest waiter's wait, with ``buttons`` the time since the button was registered."""
         return call_age_s(self._sim, floor, direction)
+
+    def left_with(self, floor: int, direction: int) -> int:
+        """While this call is lit anew because a car left people waiting there, how many
+        riders that car left with (what the group saw go); -1 otherwise."""
+        return self._sim.left_with[direction][floor]
 
     def has_room(self, index: int) -> bool:
         """Whether one more nominal passenger fits in car ``index``."""

@@ -224,7 +224,7 @@ def test_simulate_in_destination_mode_and_bad_assigner(capsys):
 
 def test_each_car_sees_its_own_pickups_in_its_block():
     """Group observation: P (1 -> 5) waits for car 1; car 1's block shows a pickup up at
-    floor 1 (one person of a 20-person car load), car 0's none; the hall button is lit
+    floor 1 (one person, 1 / (1 + 20) of a 20-person car load), car 0's none; the hall button is lit
     for everyone. The paper encoding shows it as car 1's hall button only."""
     cfg = two_cars().replace({"env.observation": "group"})
     env = egcs.parallel_env(cfg)
@@ -235,8 +235,8 @@ def test_each_car_sees_its_own_pickups_in_its_block():
     layout = env.observe.layout
     car0, car1 = (obs[a]["observation"] for a in ("car_0", "car_1"))
     at = layout.index
-    assert car1[at("pickup_up_1")] == pytest.approx(1 / 20) and car0[at("pickup_up_1")] == 0
-    assert car0[at("other_1_pickup_up_1")] == pytest.approx(1 / 20)  # car 1, seen by car 0
+    assert car1[at("pickup_up_1")] == pytest.approx(1 / 21) and car0[at("pickup_up_1")] == 0
+    assert car0[at("other_1_pickup_up_1")] == pytest.approx(1 / 21)  # car 1, seen by car 0
     assert car0[at("hall_up_1")] == car1[at("hall_up_1")] == 1.0
     paper = egcs.parallel_env(cfg.replace({"env.observation": "paper"}))
     obs, infos = paper.reset(options={"passengers": [(T0, 1, 5, 80.0)]})

@@ -277,7 +277,7 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
                 start_playing(c, m, seeds),
             )
             scores = [(run.evaluate(), run.last_eval, run.last_delivered) for run in runs]
-            assert scores[0] == scores[1] and scores[0][0] < float("inf")  # all delivered
+            assert scores[0] == scores[1] and 0 < scores[0][1] < float("inf")  # a real mean
             assert runs[0].reference == runs[1].reference and len(runs[0].reference) == 3
             assert played == [[2, 3]] * 4  # three heuristics' days, then the learner's
     finally:

@@ -302,9 +302,49 @@ def test_buttons_call_age_restarts_when_a_car_leaves_people_waiting():
         )
         env.reset(options={"passengers": rows})
         obs, *_ = env.step({"car_0": Action.OPEN_UP})  # boards one; doors close at 27015
-        ages[sensing] = obs["car_0"]["observation"][env.observe.layout.index("hall_up_age_1")]
-    assert ages["counts"] == np.float32(15.0 / 300.0)  # the oldest waiter's wait
+        x = dict(zip(env.observe.layout, obs["car_0"]["observation"], strict=True))
+        ages[sensing] = x["hall_up_age_1"]
+        assert x["persons"] == 1.0 and x["busy_left"] == 0.0  # one rider of one; free
+        if sensing == "counts":  # one waits, a car load is one: 1 / (1 + 1)
+            assert x["hall_up_count_1"] == 0.5 and "hall_up_left_1" not in x
+        else:  # the car left with its one rider: (1 + 1) / (1 + 1)
+            assert x["hall_up_left_1"] == 1.0 and x["hall_down_left_1"] == 0.0
+    assert ages["counts"] == np.float32(15.0 / (15.0 + 300.0))  # the oldest waiter's wait
     assert ages["buttons"] == 0.0  # pressed anew as the car left
+
+
+def test_group_holds_the_lean_encoding_and_what_else_the_heuristics_read():
+    for sensing, halls in (("counts", set()), ("buttons", {"hall_up_left", "hall_down_left"})):
+        overrides = {"env.hall_sensing": sensing}
+        lean = egcs.parallel_env(
+            "office_4car", overrides={**overrides, "env.observation": "group_lean"}
+        )
+        full = egcs.parallel_env("office_4car", overrides=overrides)
+        added = set(full.observe.layout) - set(lean.observe.layout)
+        expected = {
+            f"{p}{x}"
+            for p in ("", "other_1_", "other_2_", "other_3_")
+            for x in ("persons", "busy_left")
+        }
+        expected |= {f"{h}_{k}" for h in halls for k in range(1, 9)}
+        assert set(lean.observe.layout) <= set(full.observe.layout) and added == expected
+        counts = 2 * 8 if sensing == "counts" else 0
+        assert len(lean.observe.layout) == 4 * (9 + 8) + 4 * 8 + 2 + counts  # as before
+
+
+def test_group_shows_how_long_each_other_car_is_held():
+    # Car 0 opens at the lobby (15 s doors); car 1 idles 10 s and decides with 5 s of car
+    # 0's door cycle left: 5 / (5 + 15) for busy_left, doors_left 5 / 15.
+    overrides = {"building.cars": 2, "env.observation": "group"}
+    env = egcs.parallel_env("paper", overrides=overrides)
+    env.reset(options={"passengers": [(27000.0, 1, 8, 80.0), (27100.0, 3, 1, 80.0)]})
+    obs, _, _, _, infos = env.step({"car_0": Action.OPEN_UP, "car_1": Action.IDLE})
+    assert infos["car_1"]["time_s"] == 27010.0 and infos["car_1"]["deciding"]
+    x = dict(zip(env.observe.layout, obs["car_1"]["observation"], strict=True))
+    assert x["other_1_busy_left"] == np.float32(0.25)
+    assert x["other_1_doors_left"] == np.float32(5 / 15)
+    assert x["other_1_persons"] == np.float32(1 / 20)  # 1500 kg holds 20 of 75 kg
+    assert x["busy_left"] == 0.0 and x["persons"] == 0.0
 
 
 def test_discounted_reward_is_the_exact_integral_within_the_step():

@@ -158,19 +158,25 @@ def test_a_car_pickles_as_a_dict_of_its_slots():
 #: sha256 (first 16 hex digits) of every observation and action mask, agent by agent,
 #: at every step of a half-hour window under ``eta`` (seed 1, ``constrained`` masks),
 #: computed on main at 0fe40ed and the same on a6048ba, before any of this speed work: a
-#: faster observation must build the same bytes.
+#: faster observation must build the same bytes. ``group_lean`` is the ``group`` of then,
+#: bit for bit (the shipped models see what they were trained on); today's ``group``,
+#: which adds what else the heuristics read, was first digested at 14b179e's successor.
 OBSERVATION_DIGESTS = {
-    ("office_4car", ""): "0cf13cf439747a5c",
-    ("office_4car", "env.hall_sensing=buttons"): "d1af8b390b8f2002",
+    ("office_4car", ""): "c1bcf6630dc4f34b",
+    ("office_4car", "env.hall_sensing=buttons"): "3cde757516e5e666",
+    ("up_peak_dcs", ""): "2a8932b0a15bc95a",
+    ("up_peak_dcs", "env.assigner=agent"): "5a29ab4fd6d95e86",
+    ("office_4car", "env.observation=group_lean"): "0cf13cf439747a5c",
+    ("office_4car", "env.observation=group_lean,env.hall_sensing=buttons"): "d1af8b390b8f2002",
     ("office_4car", "env.observation=paper"): "57e7d660db8d948b",
-    ("up_peak_dcs", ""): "65ea01d8c029f769",
-    ("up_peak_dcs", "env.assigner=agent"): "914336072d83991d",
+    ("up_peak_dcs", "env.observation=group_lean"): "65ea01d8c029f769",
+    ("up_peak_dcs", "env.observation=group_lean,env.assigner=agent"): "914336072d83991d",
 }
 
 
 @pytest.mark.parametrize("config, setting", sorted(OBSERVATION_DIGESTS))
 def test_observations_are_unchanged(config, setting):
-    overrides = dict([setting.split("=")]) if setting else {}
+    overrides = dict(pair.split("=") for pair in setting.split(",")) if setting else {}
     env = egcs.parallel_env(config, overrides={**overrides, "env.action_mask": "constrained"})
     policy = make_policy("eta", env, seed=1)
     start = 31000.0 if config == "up_peak_dcs" else 28800.0

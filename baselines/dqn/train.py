@@ -120,7 +120,8 @@ class DQNConfig:
     seed: int = 0
     """Seeds the networks, exploration, replay sampling and the training days."""
     observation: str = "group"
-    """Observation encoding trained on (``group`` adds time of day and hall-call ages)."""
+    """Observation encoding trained on (``group``: all the heuristics read; ``group_lean``:
+    the earlier models' encoding, see ``egcs.observations``)."""
     window_s: float = 3600.0
     """Train on windows of the day this long (0: whole days); see ``WindowedEnv``."""
     gamma: float = 0.99
@@ -225,9 +226,11 @@ class DQNConfig:
         if self.cars and self.cars not in REFERENCE_POLICIES:
             heuristics = ", ".join(REFERENCE_POLICIES)
             raise fail("--hp cars", f"must be a heuristic: {heuristics}", self.cars)
-        if self.idle_only_when_quiet and self.observation != "group" and not self.cars:
+        if self.idle_only_when_quiet and self.observation == "paper" and not self.cars:
             raise fail(
-                "--hp idle_only_when_quiet", "needs --hp observation=group", self.observation
+                "--hp idle_only_when_quiet",
+                "needs --hp observation=group or group_lean",
+                self.observation,
             )
         if self.park_when_covered and not self.idle_only_when_quiet:
             raise fail(
