@@ -172,7 +172,7 @@ class PaperObservation:
 class GroupObservation:
     """Normalised per-car features plus what a car needs to cooperate (see module doc)."""
 
-    #: ``group_lean``: without the features only the heuristics read before, and capped
+    #: True for ``group_lean``: without ``FULL`` and who was left behind; ages, counts capped
     lean: ClassVar[bool] = False
     OWN: ClassVar[tuple[str, ...]] = (
         "position",
