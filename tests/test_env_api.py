@@ -313,6 +313,29 @@ def test_buttons_call_age_restarts_when_a_car_leaves_people_waiting():
     assert ages["buttons"] == 0.0  # pressed anew as the car left
 
 
+def test_buttons_forget_who_was_left_behind_once_the_call_lights_by_an_arrival():
+    # One fits: A rides at once, B is left behind (the call lights anew, left with 1),
+    # and rides next. C lights the dark call at 27400 by arriving: nobody was left.
+    from baselines import make_policy
+
+    rows = [(27000.0, 1, 8, 80.0), (27000.0, 1, 8, 80.0), (27400.0, 1, 8, 80.0)]
+    overrides = {
+        "car.capacity_persons": 1,
+        "env.observation": "group",
+        "env.hall_sensing": "buttons",
+    }
+    env = egcs.parallel_env("paper", overrides=overrides)
+    obs, infos = env.reset(options={"passengers": rows})
+    policy = make_policy("collective", env)
+    seen = {}
+    while env.agents:
+        x = dict(zip(env.observe.layout, obs["car_0"]["observation"], strict=True))
+        seen[infos["car_0"]["time_s"]] = (x["hall_up_1"], x["hall_up_left_1"])
+        obs, _, _, _, infos = env.step(policy.act(obs, infos))
+    assert seen[27015.0] == (1.0, 1.0)  # B left behind by a car of one rider: 2 / 2
+    assert seen[27400.0] == (1.0, 0.0)  # C lit it
+
+
 def test_group_holds_the_lean_encoding_and_what_else_the_heuristics_read():
     for sensing, halls in (("counts", set()), ("buttons", {"hall_up_left", "hall_down_left"})):
         overrides = {"env.hall_sensing": sensing}
