@@ -10,8 +10,8 @@ called with the simulator to return one vector per car.
     floors 1..F. Under destination control a car's hall buttons are its own passengers'
     calls.
 
-``group`` (normalised to [0, 1] except the clock's [-1, 1]; n(11 + F) + 6F + 2 floats,
-and 2nF more under destination control). The car's own block (11 + F, or 11 + 3F with
+``group`` (normalised to [0, 1] except the clock's [-1, 1]; n(12 + F) + 6F + 2 floats,
+and 2nF more under destination control). The car's own block (12 + F, or 12 + 3F with
 pickups), what the group knows of the halls, every other car's block, the clock. It
 holds all that the heuristics read (``baselines.group``), under either
 ``env.hall_sensing``, and nothing more:
@@ -23,10 +23,13 @@ holds all that the heuristics read (``baselines.group``), under either
     ``doors_left``          1      seconds left of that door cycle / door_time_s (≤ 1)
     ``load``                1      load_kg / capacity_kg
     ``deciding``            1      1 at a decision point
-    ``persons``             1      riders / capacity_persons (else / capacity_kg / 75 kg;
-                                   ≤ 1)
+    ``persons``             1      r / (r + L), r its riders and L a car load (the persons
+                                   a car holds, 75 kg each by weight)
     ``busy_left``           1      s / (s + door_time_s), s the seconds until the car's
-                                   door cycle, braking or turn ends (0 while it runs on)
+                                   door cycle or braking ends (0 while it runs or rests)
+    ``first_stop``          1      (f - 1) / (F - 1), f the first floor where it can still
+                                   stop (a moving car past its decision point is committed
+                                   to the next floor)
     ``car_call_k``          F      a rider is bound for floor k (its committed stops)
     ``pickup_up/down_k``    2F     destination control only: the passengers assigned to
                                    this car waiting at floor k going up / down, as
@@ -38,15 +41,13 @@ holds all that the heuristics read (``baselines.group``), under either
                                    waited: the oldest waiter's wait (``counts``) or the
                                    time since the button was registered (``buttons``)
     ``hall_down_age_k``     F      the same for down
-    ``hall_up_count_k``     F      ``counts``: p / (p + L), p how many wait and L a car
-                                   load (the persons a car holds, 75 kg each by weight)
+    ``hall_up_count_k``     F      ``counts``: p / (p + L), p how many wait
     ``hall_up_left_k``      F      ``buttons``: while the call is lit anew because a car
-                                   left people waiting, (r + 1) / (P + 1) (≤ 1), r the
-                                   riders that car left with, P as for ``persons`` (0
-                                   otherwise)
+                                   left people waiting, (r + 1) / (r + 1 + L), r the riders
+                                   that car left with (0 otherwise)
     ``hall_down_count_k``,  F      the same for down
     ``hall_down_left_k``
-    ``other_j_*``     (n-1)(11+F)  the other cars' own blocks (11 + 3F each with pickups),
+    ``other_j_*``     (n-1)(12+F)  the other cars' own blocks (12 + 3F each with pickups),
                                    in index order after this one (``other_1_position`` …
                                    ``other_1_car_call_F``)
     ``clock_sin/cos``       2      time of day on the 24-hour circle
@@ -54,7 +55,7 @@ holds all that the heuristics read (``baselines.group``), under either
 
 ``group_lean`` (n(9 + F) + 4F + 2 floats, 2F more under ``counts``; what the models
 shipped before the ``group`` encoding held all the heuristics read were trained on): the
-same without ``persons``, ``busy_left`` and ``hall_*_left_k``, ages as a / 300 s and
+same without ``persons``, ``busy_left``, ``first_stop`` and ``hall_*_left_k``, ages as a / 300 s and
 counts and pickups as p / L, each capped at 1.
 """
 
@@ -70,7 +71,15 @@ from mypy_extensions import mypyc_attr
 
 from egcs.assign import etd_estimates
 from egcs.config import Config
-from egcs.sim import NOMINAL_PASSENGER_KG, BuildingView, Car, Direction, Phase, Simulator
+from egcs.sim import (
+    NOMINAL_PASSENGER_KG,
+    BuildingView,
+    Car,
+    Direction,
+    Phase,
+    Simulator,
+    first_stop,
+)
 
 #: Hall-call ages are divided by this and capped at 1 (seconds).
 AGE_SCALE_S = 300.0
@@ -99,7 +108,7 @@ def hall_ages_s(sim: Simulator, queues: list[list[int]]) -> list[float]:
 
 
 def squash(x: float, scale: float) -> float:
-    """x / (x + scale): 0 at 0, 0.5 at ``scale``, below 1 for any x >= 0, losing nothing."""
+    """x / (x + scale): 0 at 0, 0.5 at ``scale``, below 1 for any x >= 0 (one to one)."""
     return x / (x + scale)
 
 
@@ -186,7 +195,7 @@ class GroupObservation:
         "deciding",
     )
     #: the own features ``group`` adds to ``group_lean``'s
-    FULL: ClassVar[tuple[str, ...]] = ("persons", "busy_left")
+    FULL: ClassVar[tuple[str, ...]] = ("persons", "busy_left", "first_stop")
 
     def __init__(self, config: Config) -> None:
         floors, n = config.building.floors, config.building.cars
@@ -212,10 +221,6 @@ class GroupObservation:
         low[-2:] = -1.0
         self.space = spaces.Box(low, np.ones(len(self.layout), dtype=np.float32))
         self.capacity_kg = config.car.capacity_kg
-        #: the riders a car can hold: its person capacity, else its weight in nominal
-        #: passengers
-        persons = config.car.capacity_persons
-        self.capacity_persons = persons or config.car.capacity_kg / NOMINAL_PASSENGER_KG
         self.door_time_s = config.car.door_time_s
         self.span = floors - 1
         self.own = len(block)  # own features, car buttons and (destination control) pickups
@@ -227,7 +232,7 @@ class GroupObservation:
         """Each car's own features followed by its car buttons and, under destination control,
         its pickups (one row per car)."""
         t, span, door, cap = sim.time, self.span, self.door_time_s, self.capacity_kg
-        up, down, doors, moving = Direction.UP, Direction.DOWN, Phase.DOORS, Phase.MOVING
+        up, down, doors, load = Direction.UP, Direction.DOWN, Phase.DOORS, self.car_load
         rows = []
         for i, car in enumerate(sim.cars):
             open_ = car.phase == doors
@@ -243,9 +248,12 @@ class GroupObservation:
                 car.deciding,
             ]
             if not self.lean:
-                busy = 0.0 if car.phase == moving else max(0.0, car.busy_until_s - t)
-                persons = min(len(car.riders) / self.capacity_persons, 1.0)
-                row += [persons, squash(busy, door)]
+                stop = first_stop(car.floor, car.phase, car.motion, car.deciding)
+                row += [
+                    squash(len(car.riders), load),
+                    squash(max(0.0, car.busy_until_s - t), door),
+                    (stop - 1.0) / span,
+                ]
             row += car_buttons(car)
             if self.destination_control:
                 row += self.loads(car_pickups(car))
@@ -258,16 +266,17 @@ class GroupObservation:
         queues = hall_queues(sim)
         ages = hall_ages_s(sim, queues)
         if self.lean:
-            features = lit(map(len, queues)) + [min(a / AGE_SCALE_S, 1.0) for a in ages]
+            scaled = [min(a / AGE_SCALE_S, 1.0) for a in ages]
         else:
-            features = lit(map(len, queues)) + [squash(a, AGE_SCALE_S) for a in ages]
+            scaled = [squash(a, AGE_SCALE_S) for a in ages]
+        features = lit(map(len, queues)) + scaled
         if self.counts:
             features += self.loads(map(len, queues))
         elif not self.lean:
             left = sim.left_with[Direction.UP][1:] + sim.left_with[Direction.DOWN][1:]
-            slots = self.capacity_persons + 1
+            load = self.car_load
             pairs = zip(queues, left, strict=True)
-            features += [min((r + 1) / slots, 1.0) if q and r >= 0 else 0.0 for q, r in pairs]
+            features += [squash(r + 1, load) if q and r >= 0 else 0.0 for q, r in pairs]
         return features
 
     def loads(self, persons: Iterable[int]) -> list[float]:

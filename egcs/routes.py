@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from mypy_extensions import mypyc_attr
 
-from egcs.sim import BuildingView, CarView, Direction, Phase
+from egcs.sim import BuildingView, CarView, Direction, Phase, first_stop
 
 OPPOSITE = {Direction.UP: Direction.DOWN, Direction.DOWN: Direction.UP}
 #: Passengers assumed to board or alight at each planned stop, for dwell estimates.
@@ -48,11 +48,8 @@ def _sweep_key(floor: int, heading: Direction) -> Callable[[Stop], tuple[int, in
 
 
 def origin(car: CarView) -> int:
-    """The first floor where ``car`` can still stop: a moving car that is not at a
-    decision point has already committed to pass its latest decision floor."""
-    if car.phase == Phase.MOVING and not car.deciding:
-        return car.floor + (1 if car.motion == Direction.UP else -1)
-    return car.floor
+    """The first floor where ``car`` can still stop (:func:`egcs.sim.first_stop`)."""
+    return first_stop(car.floor, car.phase, car.motion, car.deciding)
 
 
 def heading(car: CarView) -> Direction:

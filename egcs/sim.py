@@ -100,6 +100,15 @@ def served(floor: int, floors: int, sense: Direction) -> Direction:
 _CAR, _PATIENCE = 1, 2  # kinds of heap events
 #: The floor step of a run going each Direction (NONE, UP, DOWN).
 SIGN = (0, 1, -1)
+
+
+def first_stop(floor: int, phase: int, motion: int, deciding: bool) -> int:
+    """The first floor where a car (at ``floor``, in ``phase``, running ``motion``) can
+    still stop: a moving car that is not at a decision point has already committed to
+    pass its latest decision floor."""
+    if phase == Phase.MOVING and not deciding:
+        return floor + SIGN[motion]
+    return floor
 #: ISO 8100-1's design mass of one passenger (kg): what a dispatcher assumes of someone
 #: it cannot weigh.
 NOMINAL_PASSENGER_KG = 75.0
@@ -153,7 +162,7 @@ class Car:
         self.run_from = floor
         self.run_floors = 0  # floors from run_from to ``floor``
         self.open_on_arrival = _NONE  # braking to open serving this direction
-        self.busy_until_s = 0.0  # end of the current door cycle, braking or turn
+        self.busy_until_s = 0.0  # end of the current door cycle or braking
         self.token = 0  # bumps invalidate this car's pending event
         self.energy_j = 0.0  # finished runs and door cycles (standby is by the clock)
         self.doors_since_s = 0.0  # when the current door cycle began
@@ -868,7 +877,7 @@ class CarView:
         deciding: it is at a decision point.
         persons, load_kg: its riders, and their weight.
         calls: the floors its riders are bound for, ascending.
-        busy_until_s: when its current door cycle, braking or turn ends.
+        busy_until_s: when its current door cycle or braking ends.
     """
 
     def __init__(
@@ -902,7 +911,8 @@ class BuildingView:
 
     What it tells about the halls follows ``env.hall_sensing`` (DESIGN.md §4): with
     ``counts`` how many wait at each call and how long the oldest has waited; with
-    ``buttons`` only which buttons are lit and how long since each was registered.
+    ``buttons`` only which buttons are lit, how long since each was registered, and how
+    many rode off in the car that last left people waiting at one (:meth:`left_with`).
     """
 
     def __init__(self, sim: Simulator) -> None:

@@ -304,11 +304,12 @@ def test_buttons_call_age_restarts_when_a_car_leaves_people_waiting():
         obs, *_ = env.step({"car_0": Action.OPEN_UP})  # boards one; doors close at 27015
         x = dict(zip(env.observe.layout, obs["car_0"]["observation"], strict=True))
         ages[sensing] = x["hall_up_age_1"]
-        assert x["persons"] == 1.0 and x["busy_left"] == 0.0  # one rider of one; free
-        if sensing == "counts":  # one waits, a car load is one: 1 / (1 + 1)
+        # a car load is one person: one rider is 1 / (1 + 1); free, at rest at floor 1
+        assert (x["persons"], x["busy_left"], x["first_stop"]) == (0.5, 0.0, 0.0)
+        if sensing == "counts":  # one waits: 1 / (1 + 1)
             assert x["hall_up_count_1"] == 0.5 and "hall_up_left_1" not in x
-        else:  # the car left with its one rider: (1 + 1) / (1 + 1)
-            assert x["hall_up_left_1"] == 1.0 and x["hall_down_left_1"] == 0.0
+        else:  # the car left with its one rider: (1 + 1) / (1 + 1 + 1)
+            assert x["hall_up_left_1"] == np.float32(2 / 3) and x["hall_down_left_1"] == 0.0
     assert ages["counts"] == np.float32(15.0 / (15.0 + 300.0))  # the oldest waiter's wait
     assert ages["buttons"] == 0.0  # pressed anew as the car left
 
@@ -332,7 +333,9 @@ def test_buttons_forget_who_was_left_behind_once_the_call_lights_by_an_arrival()
         x = dict(zip(env.observe.layout, obs["car_0"]["observation"], strict=True))
         seen[infos["car_0"]["time_s"]] = (x["hall_up_1"], x["hall_up_left_1"])
         obs, _, _, _, infos = env.step(policy.act(obs, infos))
-    assert seen[27015.0] == (1.0, 1.0)  # B left behind by a car of one rider: 2 / 2
+    assert seen[27015.0] == (1.0, np.float32(2 / 3))  # B left behind by a car of one
+    dark = [t for t in seen if 27015.0 < t < 27400.0 and not seen[t][0]]
+    assert dark and all(seen[t] == (0.0, 0.0) for t in dark)  # B rode: the call is dark
     assert seen[27400.0] == (1.0, 0.0)  # C lit it
 
 
@@ -344,30 +347,37 @@ def test_group_holds_the_lean_encoding_and_what_else_the_heuristics_read():
         )
         full = egcs.parallel_env("office_4car", overrides=overrides)
         added = set(full.observe.layout) - set(lean.observe.layout)
-        expected = {
-            f"{p}{x}"
-            for p in ("", "other_1_", "other_2_", "other_3_")
-            for x in ("persons", "busy_left")
-        }
+        own = ("persons", "busy_left", "first_stop")
+        expected = {f"{p}{x}" for p in ("", "other_1_", "other_2_", "other_3_") for x in own}
         expected |= {f"{h}_{k}" for h in halls for k in range(1, 9)}
         assert set(lean.observe.layout) <= set(full.observe.layout) and added == expected
         counts = 2 * 8 if sensing == "counts" else 0
         assert len(lean.observe.layout) == 4 * (9 + 8) + 4 * 8 + 2 + counts  # as before
 
 
-def test_group_shows_how_long_each_other_car_is_held():
+def test_group_shows_how_long_each_other_car_is_held_and_where_it_can_stop():
     # Car 0 opens at the lobby (15 s doors); car 1 idles 10 s and decides with 5 s of car
-    # 0's door cycle left: 5 / (5 + 15) for busy_left, doors_left 5 / 15.
+    # 0's door cycle left: 5 / (5 + 15) for busy_left, doors_left 5 / 15; its rider is
+    # 1 / (1 + 20) of a 20-person car load (1500 kg). Car 0 sets off up at 27015; an
+    # arrival at 27017 wakes car 1 while car 0 is between floors 1 and 2, past its
+    # decision point: the first floor it can still stop at is 2, (2 - 1) / (8 - 1).
     overrides = {"building.cars": 2, "env.observation": "group"}
     env = egcs.parallel_env("paper", overrides=overrides)
-    env.reset(options={"passengers": [(27000.0, 1, 8, 80.0), (27100.0, 3, 1, 80.0)]})
+    env.reset(options={"passengers": [(27000.0, 1, 8, 80.0), (27017.0, 3, 1, 80.0)]})
     obs, _, _, _, infos = env.step({"car_0": Action.OPEN_UP, "car_1": Action.IDLE})
     assert infos["car_1"]["time_s"] == 27010.0 and infos["car_1"]["deciding"]
     x = dict(zip(env.observe.layout, obs["car_1"]["observation"], strict=True))
     assert x["other_1_busy_left"] == np.float32(0.25)
     assert x["other_1_doors_left"] == np.float32(5 / 15)
-    assert x["other_1_persons"] == np.float32(1 / 20)  # 1500 kg holds 20 of 75 kg
-    assert x["busy_left"] == 0.0 and x["persons"] == 0.0
+    assert x["other_1_persons"] == np.float32(1 / 21)
+    assert (x["busy_left"], x["persons"], x["other_1_first_stop"]) == (0.0, 0.0, 0.0)
+    obs, _, _, _, infos = env.step({"car_1": Action.IDLE})
+    assert infos["car_0"]["time_s"] == 27015.0 and infos["car_0"]["deciding"]
+    obs, _, _, _, infos = env.step({"car_0": Action.UP, "car_1": Action.IDLE})
+    assert infos["car_1"]["time_s"] == 27017.0 and not infos["car_0"]["deciding"]
+    x = dict(zip(env.observe.layout, obs["car_1"]["observation"], strict=True))
+    assert x["other_1_moving_up"] == 1.0 and x["other_1_position"] == np.float32(0.4 / 7)
+    assert x["other_1_first_stop"] == np.float32(1 / 7) and x["other_1_busy_left"] == 0.0
 
 
 def test_discounted_reward_is_the_exact_integral_within_the_step():

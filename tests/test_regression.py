@@ -162,10 +162,10 @@ def test_a_car_pickles_as_a_dict_of_its_slots():
 #: bit for bit (the shipped models see what they were trained on); today's ``group``,
 #: which adds what else the heuristics read, was first digested at 14b179e's successor.
 OBSERVATION_DIGESTS = {
-    ("office_4car", ""): "c1bcf6630dc4f34b",
-    ("office_4car", "env.hall_sensing=buttons"): "3cde757516e5e666",
-    ("up_peak_dcs", ""): "2a8932b0a15bc95a",
-    ("up_peak_dcs", "env.assigner=agent"): "5a29ab4fd6d95e86",
+    ("office_4car", ""): "d3ee9ffa50ab862d",
+    ("office_4car", "env.hall_sensing=buttons"): "508076c209a9ac3a",
+    ("up_peak_dcs", ""): "734e006d9eca1e47",
+    ("up_peak_dcs", "env.assigner=agent"): "541c0611be7bc651",
     ("office_4car", "env.observation=group_lean"): "0cf13cf439747a5c",
     ("office_4car", "env.observation=group_lean,env.hall_sensing=buttons"): "d1af8b390b8f2002",
     ("office_4car", "env.observation=paper"): "57e7d660db8d948b",
@@ -196,7 +196,11 @@ def test_observations_are_unchanged(config, setting):
         ("paper", 28800.0, None),
         ("office_4car", 28800.0, None),
         ("up_peak_dcs", 31000.0, None),
-        ("office_4car", 28800.0, {"env.hall_sensing": "buttons", "traffic.patience_s": 60.0}),
+        (
+            "office_4car",
+            28800.0,
+            {"env.hall_sensing": "buttons", "traffic.patience_s": 60.0, "car.capacity_persons": 4},
+        ),
     ],
 )
 def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
@@ -219,7 +223,8 @@ def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
     def state(s):
         cars = [car.__getstate__() for car in s.cars]
         logs = s.energy_log, s.trace, s.run_loads_kg
-        return digest(s), s.time, s.events, s.system_person_s, logs, cars, s.queues, s.call_s
+        halls = s.queues, s.call_s, s.left_with
+        return digest(s), s.time, s.events, s.system_person_s, logs, cars, halls
 
     before = copy.deepcopy(state(sim))
     ends = []
