@@ -76,8 +76,8 @@ wheel-check: install
 # ten held-out days with the heuristics and the base-line/n threshold.
 RUN_DIR ?= runs/make-run
 RUN_STEPS ?= 300000
-# the shipped paper model's discount (benchmarks/learning.py TARGETS["paper"])
-RUN_HP ?= --hp gamma=0.995
+# the shipped paper model's discount and observation (benchmarks/learning.py TARGETS["paper"])
+RUN_HP ?= --hp gamma=0.995 --hp observation=group_lean
 
 run: install
 	$(BIN)/egcs train --config paper --algo shared --steps $(RUN_STEPS) --out $(RUN_DIR) $(RUN_HP)
