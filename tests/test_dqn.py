@@ -290,10 +290,10 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     older = tmp_path / "older"  # a state.pt of an older format: its classes have changed
     shutil.copytree(out, older)
     state = torch.load(older / "state.pt", weights_only=False)
-    torch.save({**state, "format": "egcs-dqn-state/4"}, older / "state.pt")
+    torch.save({**state, "format": "egcs-dqn-state/5"}, older / "state.pt")
     capsys.readouterr()
     assert train(older, "shared", 400, "--resume") == 2
-    assert "--resume: not an egcs-dqn-state/5 training state" in capsys.readouterr().err
+    assert "--resume: not an egcs-dqn-state/6 training state" in capsys.readouterr().err
     assert train(out, "shared", 400, "--resume", "--hp", "overlap=false") == 2
     own = "--hp overlap: --resume continues the run with its own overlap, true (got false)"
     assert capsys.readouterr().err.strip().endswith(own)
