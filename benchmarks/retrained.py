@@ -1,0 +1,75 @@
+"""Whether retrained models should replace the shipped ones, judged on validation days.
+
+For each target (``benchmarks/learning.py``'s ``TARGETS``) it plays the best rules
+(``collective``, ``eta``), the shipped model ``dqn:NAME`` and the run folder ``RUNS/NAME``
+on the held-out days ``--seeds`` (900-929 by default: apart from the results table's 0-9
+and more days than the 900-902 a run keeps its best networks by), and prints the means
+over the days of the target's metric and of each day's worst wait. A retrained model is
+to replace the shipped one only if it is better on both.
+
+    python benchmarks/retrained.py --runs runs/models --targets paper,office_4car
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+from pathlib import Path
+
+import numpy as np
+from learning import TARGETS
+
+import egcs
+from baselines.evaluate import evaluate, parse_seeds
+from egcs.config import fail
+
+#: The best rules, beside the models.
+RULES = ("collective", "eta")
+
+
+def metric_of(name: str) -> str:
+    """What a target's model is kept by: its ``eval_metric``, mean total time by default."""
+    return TARGETS[name].hp.get("eval_metric", "mean_total_s")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", required=True, help="a folder with one run folder per target")
+    parser.add_argument("--targets", default=",".join(TARGETS))
+    parser.add_argument("--seeds", default="900:930")
+    parser.add_argument("--workers", type=int, default=None)
+    args = parser.parse_args()
+    names = args.targets.split(",")
+    for name in names:
+        if name not in TARGETS:
+            parser.exit(2, f"error: {fail('--targets', 'unknown target', name)}\n")
+        if not (Path(args.runs) / name / "model.pt").is_file():
+            parser.exit(
+                2, f"error: {fail('--runs', f'no run folder {name} with a model.pt', args.runs)}\n"
+            )
+    seeds = parse_seeds(args.seeds)
+    print(
+        f"{platform.machine()}, Python {platform.python_version()}, egcs compiled: {egcs.compiled}"
+    )
+    print(f"days {args.seeds}; means over the days of the target's metric and of the worst wait")
+    print(f"{'target':26} {'metric':22} {'policy':36} {'metric':>10} {'max wait s':>11}")
+    for name in names:
+        target, metric = TARGETS[name], metric_of(name)
+        cfg = egcs.load_config(target.config, target.settings)
+        shipped, retrained = f"dqn:{name}", f"dqn:{Path(args.runs) / name}"
+        policies = [*RULES, shipped, retrained]
+        results, _ = evaluate(cfg, policies, seeds, workers=args.workers, progress=False)
+        means = {}
+        for policy in policies:
+            days = results["policies"][policy]["per_seed"]
+            means[policy] = tuple(
+                float(np.mean([d[k] for d in days])) for k in (metric, "max_wait_s")
+            )
+            value, worst = means[policy]
+            print(f"{name:26} {metric:22} {policy:36} {value:10.2f} {worst:11.1f}")
+        better = all(r < s for r, s in zip(means[retrained], means[shipped], strict=True))
+        print(f"{name:26} replace the shipped model: {'yes' if better else 'no'}")
+
+
+if __name__ == "__main__":
+    main()
