@@ -46,28 +46,24 @@ class Target:
 #: The shipped models were trained with the gradient steps in the trainer's process, which
 #: draws each batch after the step (``DQNConfig.overlap``); keeping that order keeps
 #: ``make models`` reproducing them bit for bit.
-AS_SHIPPED = {"overlap": False}
-#: The observation of the models trained before ``group`` held all the heuristics read.
-LEAN = {"observation": "group_lean"}
+#: They were also all trained on ``group_lean``, the observation from before ``group``
+#: held all that the heuristics read (a target retrained on ``group`` says so in its hp).
+AS_SHIPPED = {"overlap": False, "observation": "group_lean"}
 SQUARED = {"reward_scale": 0.001, "eval_metric": "mean_squared_wait_s2"}
 WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
-    "paper": Target("paper", hp={**LEAN, "gamma": 0.995}),
-    "office_4car": Target("office_4car", training=WAITING, steps=800_000, hp=LEAN),
-    "office_4car_buttons": Target("office_4car", BUTTONS, WAITING, steps=800_000, hp=LEAN),
-    "crites_barto": Target("crites_barto", hp={**LEAN, **SQUARED}),
-    "crites_barto_independent": Target("crites_barto", algo="independent", hp={**LEAN, **SQUARED}),
-    "crites_barto_buttons": Target("crites_barto", BUTTONS, hp={**LEAN, **SQUARED}),
+    "paper": Target("paper", hp={"gamma": 0.995}),
+    "office_4car": Target("office_4car", training=WAITING, steps=800_000),
+    "office_4car_buttons": Target("office_4car", BUTTONS, WAITING, steps=800_000),
+    "crites_barto": Target("crites_barto", hp=SQUARED),
+    "crites_barto_independent": Target("crites_barto", algo="independent", hp=SQUARED),
+    "crites_barto_buttons": Target("crites_barto", BUTTONS, hp=SQUARED),
     "up_peak": Target(
-        "up_peak",
-        training=WAITING,
-        hp={**LEAN, "eval_metric": "mean_wait_s", "park_when_covered": True},
+        "up_peak", training=WAITING, hp={"eval_metric": "mean_wait_s", "park_when_covered": True}
     ),
-    "up_peak_dcs": Target(
-        "up_peak_dcs", training=WAITING, hp={**LEAN, "eval_metric": "mean_wait_s"}
-    ),
-    "heavy_day": Target("heavy_day", training=WAITING, hp={**LEAN, "eval_metric": "mean_wait_s"}),
+    "up_peak_dcs": Target("up_peak_dcs", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
+    "heavy_day": Target("heavy_day", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
 }
 
 

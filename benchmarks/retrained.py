@@ -16,10 +16,10 @@ import argparse
 import platform
 from pathlib import Path
 
-import numpy as np
 from learning import TARGETS
 
 import egcs
+from baselines.dqn.train import DQNConfig
 from baselines.evaluate import evaluate, parse_seeds
 from egcs.config import fail
 
@@ -28,8 +28,8 @@ RULES = ("collective", "eta")
 
 
 def metric_of(name: str) -> str:
-    """What a target's model is kept by: its ``eval_metric``, mean total time by default."""
-    return TARGETS[name].hp.get("eval_metric", "mean_total_s")
+    """What a target's model is kept by: its ``eval_metric``."""
+    return TARGETS[name].hp.get("eval_metric", DQNConfig.eval_metric)
 
 
 def main() -> None:
@@ -61,11 +61,8 @@ def main() -> None:
         results, _ = evaluate(cfg, policies, seeds, workers=args.workers, progress=False)
         means = {}
         for policy in policies:
-            days = results["policies"][policy]["per_seed"]
-            means[policy] = tuple(
-                float(np.mean([d[k] for d in days])) for k in (metric, "max_wait_s")
-            )
-            value, worst = means[policy]
+            mean = results["policies"][policy]["mean"]  # over the days
+            means[policy] = value, worst = mean[metric], mean["max_wait_s"]
             print(f"{name:26} {metric:22} {policy:36} {value:10.2f} {worst:11.1f}")
         better = all(r < s for r, s in zip(means[retrained], means[shipped], strict=True))
         print(f"{name:26} replace the shipped model: {'yes' if better else 'no'}")

@@ -81,7 +81,7 @@ from egcs.sim import (
     first_stop,
 )
 
-#: Hall-call ages are divided by this and capped at 1 (seconds).
+#: The scale of hall-call ages (seconds): a / (a + it), or with ``group_lean`` a / it capped at 1.
 AGE_SCALE_S = 300.0
 #: An ETD estimate of this many seconds reads 0.5 in the dispatcher's observation.
 ETD_SCALE_S = 100.0

@@ -101,6 +101,10 @@ _CAR, _PATIENCE = 1, 2  # kinds of heap events
 #: The floor step of a run going each Direction (NONE, UP, DOWN).
 SIGN = (0, 1, -1)
 
+#: ISO 8100-1's design mass of one passenger (kg): what a dispatcher assumes of someone
+#: it cannot weigh.
+NOMINAL_PASSENGER_KG = 75.0
+
 
 def first_stop(floor: int, phase: int, motion: int, deciding: bool) -> int:
     """The first floor where a car (at ``floor``, in ``phase``, running ``motion``) can
@@ -109,9 +113,6 @@ def first_stop(floor: int, phase: int, motion: int, deciding: bool) -> int:
     if phase == Phase.MOVING and not deciding:
         return floor + SIGN[motion]
     return floor
-#: ISO 8100-1's design mass of one passenger (kg): what a dispatcher assumes of someone
-#: it cannot weigh.
-NOMINAL_PASSENGER_KG = 75.0
 
 
 #: A car's attributes: its ``__slots__``, and what it pickles.

@@ -160,7 +160,7 @@ def test_a_car_pickles_as_a_dict_of_its_slots():
 #: computed on main at 0fe40ed and the same on a6048ba, before any of this speed work: a
 #: faster observation must build the same bytes. ``group_lean`` is the ``group`` of then,
 #: bit for bit (the shipped models see what they were trained on); today's ``group``,
-#: which adds what else the heuristics read, was first digested at 14b179e's successor.
+#: which adds what else the heuristics read, was digested at 3f1aba7.
 OBSERVATION_DIGESTS = {
     ("office_4car", ""): "d3ee9ffa50ab862d",
     ("office_4car", "env.hall_sensing=buttons"): "508076c209a9ac3a",
