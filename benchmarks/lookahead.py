@@ -41,6 +41,10 @@ def main() -> None:
                         help="lookahead seconds with foresight")  # fmt: skip
     parser.add_argument("--without", type=horizons, default=[120.0, 300.0],
                         help="lookahead seconds without foresight")  # fmt: skip
+    parser.add_argument("--imagined", type=horizons, default=[],
+                        help="lookahead seconds over --futures days drawn anew")  # fmt: skip
+    parser.add_argument("--futures", type=int, default=4,
+                        help="days drawn anew for each --imagined horizon")  # fmt: skip
     parser.add_argument("--masks", type=lambda text: text.split(","),
                         default=["legal", "constrained"],
                         help="env.action_mask values to play under")  # fmt: skip
@@ -58,6 +62,11 @@ def main() -> None:
                 ("lookahead", f"{h:g}", "yes" if foresight else "no",
                  lambda env, h=h, f=foresight: LookaheadGuide(env, args.base, h, f))
             )  # fmt: skip
+    for h in args.imagined:
+        players.append(
+            ("lookahead", f"{h:g}", f"{args.futures} drawn",
+             lambda env, h=h: LookaheadGuide(env, args.base, h, False, futures=args.futures))
+        )  # fmt: skip
     build = "compiled" if egcs.compiled else "Python"
     print(f"{platform.machine()}, Python {platform.python_version()}, egcs {build}")
     print(f"{args.config}, days {args.seeds}, over {args.base}; means over the days")

@@ -314,13 +314,16 @@ class Simulator:
         self._seq = 0
         self._view = BuildingView(self)  # what assigners read
 
-    def copy(self, arrivals: bool = True) -> Simulator:
+    def copy(self, arrivals: bool = True, future: Passengers | None = None) -> Simulator:
         """The building as it is now, to plan with: the copy runs on (:meth:`act`,
         :meth:`assign`, :meth:`advance`) and leaves this one as it was, the same day to
         come included, or with ``arrivals`` False no one arriving who has not arrived
         yet (what a planner without foresight knows; the copy is then never done, and
-        runs to the ``until`` it is given). What a day never changes is shared (the
-        settings, the models and the stream); a deep copy gives the same, only slower."""
+        runs to the ``until`` it is given). With ``future`` (and ``arrivals`` False),
+        those of that stream who arrive after now come instead, as passengers after this
+        day's: a day to come imagined from the traffic's statistics (another draw of its
+        profile), not known. What a day never changes is shared (the settings, the
+        models and the stream); a deep copy gives the same, only slower."""
         twin = shallow_copy(self)
         if not arrivals:
             twin._arrivals, twin._next_arrival = [-1], 0  # -1: the end
@@ -337,7 +340,25 @@ class Simulator:
         twin.left_with = [row[:] for row in self.left_with]
         twin._queue = self._queue[:]
         twin._view = BuildingView(twin)
+        if future is not None and not arrivals:
+            twin._imagine(future.window(math.nextafter(self.time, math.inf), math.inf))
         return twin
+
+    def _imagine(self, future: Passengers) -> None:
+        """Let ``future``'s passengers (none before now) arrive after this day's own: the
+        per-passenger records grow, so nothing of them is shared with the original."""
+        n, rows = self.n_passengers, future.rows()
+        self.arrival_s = self.arrival_s + [r[0] for r in rows]
+        self.origin = self.origin + [r[1] for r in rows]
+        self.destination = self.destination + [r[2] for r in rows]
+        self.weight_kg = self.weight_kg + [r[3] for r in rows]
+        self.status = self.status + [_NOT_ARRIVED] * len(rows)
+        self.car_of = self.car_of + [-1] * len(rows)
+        self.board_s = self.board_s + [math.nan] * len(rows)
+        self.alight_s = self.alight_s + [math.nan] * len(rows)
+        self.n_passengers = n + len(rows)
+        self._stop_after += len(rows)  # still everyone (or never)
+        self._arrivals = [*range(n, n + len(rows)), -1]  # rows come in time order
 
     # --- reading the state ----------------------------------------------------------
 

@@ -620,6 +620,29 @@ def test_the_lookahead_guide_takes_what_pays_later_on_a_copy_of_the_day():
     assert blind.act(obs, infos) == {car: Action.IDLE}
 
 
+def test_a_lookahead_guide_imagines_days_of_its_own_from_the_profile():
+    """With ``futures`` the guide draws that many days from the traffic profile at each
+    reset: the same for the same seed, never the day's own draw, new ones on the next
+    reset; it needs foresight off."""
+    import egcs
+    from baselines.dqn.lookahead import LookaheadGuide
+    from egcs.traffic import generate
+
+    env = egcs.parallel_env("paper")
+    guide = LookaheadGuide(env, "collective", 300.0, foresight=False, futures=2)
+    guide.reset(seed=5)
+    first = [day.time_s.tolist() for day in guide.imagined]
+    own = generate(env.config, np.random.default_rng(5)).time_s.tolist()
+    assert len(first) == 2 and first[0] != first[1] and own not in first
+    guide.reset()
+    assert [day.time_s.tolist() for day in guide.imagined] != first
+    guide.reset(seed=5)
+    assert [day.time_s.tolist() for day in guide.imagined] == first
+    message = r"^LookaheadGuide futures: needs foresight off \(got 2\)$"
+    with pytest.raises(egcs.ConfigError, match=message):
+        LookaheadGuide(env, "collective", 300.0, futures=2)
+
+
 def test_lookahead_needs_a_heuristic_guide_and_learned_cars(tmp_path, capsys):
     out = tmp_path / "x"
     hp = ["--hp", "lookahead_s=60", "--hp", "guide="]

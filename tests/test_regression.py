@@ -263,3 +263,38 @@ def test_a_simulator_copy_without_arrivals_has_no_one_else_come():
     while env.agents:
         obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
     assert arrived(sim) > now + 100
+
+
+def test_a_simulator_copy_with_an_imagined_future_has_those_come_instead():
+    """``copy(arrivals=False, future=stream)``: of ``stream`` those arriving after now come
+    (numbered after the day's own) and are served, in the copy alone; those before now
+    and the day's own later arrivals do not."""
+    from baselines.dqn.lookahead import Planning
+    from egcs.episode import Episode
+    from egcs.traffic import Passengers
+
+    env = egcs.parallel_env("office_4car")
+    dispatcher = make_policy("eta", env, seed=0)
+    obs, infos = env.reset(seed=0, options={"start_s": 28800.0, "end_s": 30600.0})
+    for _ in range(100):
+        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    sim = env.sim
+    now, n = sim.n_waiting + sim.n_riding + sim.n_finished, sim.n_passengers
+    future = Passengers.from_rows(
+        [
+            (sim.time - 1.0, 1, 5, 70.0),
+            (sim.time, 1, 6, 70.0),
+            (sim.time + 10.0, 1, 4, 80.0),
+            (sim.time + 20.0, 7, 1, 90.0),
+        ]
+    )
+    twin = sim.copy(arrivals=False, future=future)
+    rule = make_policy("eta", Planning(twin, env.cars), seed=0)
+    Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+    assert twin.n_passengers == n + 2 and twin.n_finished == now + 2
+    assert twin.arrival_s[n:] == [sim.time + 10.0, sim.time + 20.0]
+    assert (twin.origin[n:], twin.destination[n:]) == ([1, 7], [4, 1])
+    assert twin.weight_kg[n:] == [80.0, 90.0]
+    assert all(twin.board_s[i] < twin.alight_s[i] for i in (n, n + 1))
+    assert twin.time == env.end_s
+    assert (sim.n_passengers, len(sim.arrival_s), len(sim.status)) == (n, n, n)

@@ -25,6 +25,10 @@ from baselines.policy import Infos, Observations, Policy, make_policy
 from egcs.config import fail
 from egcs.episode import Episode
 from egcs.sim import BuildingView, Simulator
+from egcs.traffic import generate
+
+#: Mixed into the seed of the imagined days, so that they are never the day's own draw.
+FUTURES_STREAM = 0xF07
 
 
 class Planning:
@@ -39,7 +43,10 @@ class Planning:
 
 class LookaheadGuide:
     """``base`` (a heuristic's name), with each choice checked ``horizon_s`` seconds
-    ahead, on the day to come (``foresight``) or on those already there.
+    ahead, on the day to come (``foresight``) or on those already there, joined with
+    ``futures`` > 0 by the later arrivals of as many days drawn anew from the traffic
+    profile (each option scored by its mean cost over them, the same draws for every
+    option; new draws each day).
 
     Asked with observations, it chooses among the actions their masks allow (the
     learner's, which may be narrower than the env's); without, among the env's."""
@@ -47,17 +54,33 @@ class LookaheadGuide:
     needs_observations = False
 
     def __init__(
-        self, env: Any, base: str, horizon_s: float, foresight: bool = True, seed: int | None = 0
+        self,
+        env: Any,
+        base: str,
+        horizon_s: float,
+        foresight: bool = True,
+        seed: int | None = 0,
+        futures: int = 0,
     ) -> None:
         self.env = env.unwrapped
         self.base: Policy = make_policy(base, env, seed)
         if getattr(self.base, "needs_observations", True):
             raise fail("LookaheadGuide base", "must be a heuristic that reads the building", base)
+        if futures and foresight:
+            raise fail("LookaheadGuide futures", "needs foresight off", futures)
         self.horizon_s = horizon_s
         self.foresight = foresight
+        self.futures = futures
+        self.seed = seed
+        self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
+        """Reset the base; with ``futures``, draw them for the next day (from ``seed``'s
+        own stream, never the day's, or on from the last draws)."""
         self.base.reset(seed)
+        if seed is not None or not hasattr(self, "rng"):
+            self.rng = np.random.default_rng([FUTURES_STREAM, self.seed if seed is None else seed])
+        self.imagined = [generate(self.env.config, self.rng) for _ in range(self.futures)]
 
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
         env, sim = self.env, self.env.sim
@@ -81,9 +104,17 @@ class LookaheadGuide:
         if the cars take ``actions`` now and then follow the base dispatcher: the increase
         of the env's running cost (person-seconds under ``system`` and ``waiting``, s²
         under ``squared_waiting``, plus any energy weight), undiscounted, before
-        ``reward_scale``."""
+        ``reward_scale``; with ``futures``, its mean over them."""
+        if not self.futures:
+            return self.rollout(actions, self.env.sim.copy(arrivals=self.foresight))
+        sim = self.env.sim
+        return float(
+            np.mean([self.rollout(actions, sim.copy(False, day)) for day in self.imagined])
+        )
+
+    def rollout(self, actions: dict[str, int], sim: Simulator) -> float:
+        """The cost on ``sim`` (a copy of the building) of ``actions``, then the base."""
         env = self.env
-        sim = env.sim.copy(arrivals=self.foresight)
         planning = Planning(sim, env.cars)
         base = copy.deepcopy(self.base, {id(env): planning})  # its state, on the copy
         end_s = min(env.end_s, sim.time + self.horizon_s)
