@@ -37,6 +37,7 @@ class Target:
     algo: str = "shared"
     steps: int = 400_000
     hp: dict[str, Any] = field(default_factory=dict)  # DQNConfig overrides
+    seeds: tuple[int, ...] = (0,)  # training seeds; several: an ensemble of their runs
 
 
 #: The shipped models, by name. Groups train on hall waiting (``env.reward=waiting``):
@@ -108,15 +109,23 @@ def check(args: argparse.Namespace) -> list[str]:
 
 
 def train(name: str, target: Target, out: Path) -> Path:
+    """Train ``target`` into ``out`` (one run folder, or with several seeds one folder per
+    seed, ``seed_S``, and their ensemble as ``out/model.pt``)."""
+    from baselines.dqn.checkpoint import MODEL, ensemble, load_model, save_atomic
     from baselines.dqn.train import DQNConfig
     from baselines.dqn.train import train as train_dqn
 
     cfg = egcs.load_config(target.config, {**target.settings, **target.training})
     hp = DQNConfig(algo=target.algo, steps=target.steps).replace({**AS_SHIPPED, **target.hp})
+    runs = [out] if len(target.seeds) == 1 else [out / f"seed_{s}" for s in target.seeds]
     start = time.perf_counter()
-    train_dqn(cfg, hp, out, progress=False)
+    for seed, run in zip(target.seeds, runs, strict=True):
+        train_dqn(cfg, hp.replace({"seed": seed}), run, progress=False)
+    if len(runs) > 1:
+        save_atomic(ensemble([load_model(run) for run in runs]), out / MODEL)
     minutes = (time.perf_counter() - start) / 60
-    print(f"{name}: trained {target.algo} DQN for {target.steps} steps in {minutes:.1f} min")
+    what = f"{target.algo} DQN" if len(runs) == 1 else f"{len(runs)} {target.algo} DQNs"
+    print(f"{name}: trained {what} for {target.steps} steps in {minutes:.1f} min")
     return out
 
 

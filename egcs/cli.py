@@ -12,6 +12,7 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from egcs.config import ConfigError, bundled_configs, fail, load_config, parse_assignment
@@ -255,11 +256,34 @@ def cmd_models(args: argparse.Namespace) -> int:
         payload = load_model(path)
         cfg = load_config(payload["config"])
         hp = payload["hyperparameters"]
+        members = payload.get("members")
+        if members:
+            seeds = ", ".join(str(m["seed"]) for m in members)
+            steps = ", ".join(str(m["step"]) for m in members)
+            what = f"ensemble of {len(members)} {payload['algo']} DQNs (seeds {seeds})"
+            what += f" kept at steps {steps}"
+        else:
+            what = f"{payload['algo']} DQN kept at step {payload['step']}"
         print(
-            f"dqn:{name:<26} {payload['algo']} DQN kept at step {payload['step']} of "
-            f"{hp['steps']} (best held-out {hp['eval_metric']}), on {describe(cfg)}, "
-            f"hall_sensing {cfg.env.hall_sensing}"
+            f"dqn:{name:<26} {what} of {hp['steps']} (best held-out {hp['eval_metric']}), "
+            f"on {describe(cfg)}, hall_sensing {cfg.env.hall_sensing}"
         )
+    return 0
+
+
+def cmd_ensemble(args: argparse.Namespace) -> int:
+    try:
+        from baselines.dqn.checkpoint import ensemble, load_model, save_atomic
+    except ModuleNotFoundError as exc:
+        raise ConfigError(
+            f"ensemble: needs the learn extra, pip install 'egcs[learn]' (got {exc})"
+        ) from None
+    if len(args.runs) < 2:
+        raise ConfigError(f"ensemble: needs two runs or more (got {len(args.runs)})")
+    payload = ensemble([load_model(run) for run in args.runs])
+    save_atomic(payload, Path(args.out))
+    seeds = ", ".join(str(m["seed"]) for m in payload["members"])
+    print(f"wrote {args.out}: {len(payload['members'])} runs (seeds {seeds}), dqn:{args.out}")
     return 0
 
 
@@ -328,6 +352,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--num-env-runners", type=int, default=0, help="rllib: env runner actors")
     p.add_argument("--address", help="rllib: a running Ray cluster (default: local Ray)")
     p.set_defaults(run=cmd_train)
+
+    p = sub.add_parser("ensemble", help="join DQN runs that differ only in their seed")
+    p.add_argument("runs", nargs="+", help="run folders or model.pt files")
+    p.add_argument("--out", required=True, help="model.pt to write, played as dqn:OUT")
+    p.set_defaults(run=cmd_ensemble)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")
     config_args(p)

@@ -284,6 +284,54 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
         torch.set_num_threads(threads)
 
 
+@pytest.mark.parametrize("algo", ["shared", "independent"])
+def test_an_ensemble_of_runs_plays_the_mean_of_their_q_values(tmp_path, capsys, algo):
+    """``egcs ensemble`` joins runs that differ only in their seed: each car's Q is the mean
+    of the runs' Q for that car, and it evaluates as ``dqn:FILE``."""
+    import egcs
+    from baselines.dqn.policy import DQNPolicy
+    from baselines.policy import config_for
+    from egcs.config import parse_assignment
+
+    runs = [tmp_path / f"seed_{s}" for s in (0, 1)]
+    for seed, run in enumerate(runs):
+        assert train(run, algo, 200, "--hp", f"seed={seed}") == 0
+    out = tmp_path / "ensemble.pt"
+    capsys.readouterr()
+    assert main(["ensemble", *map(str, runs), "--out", str(out)]) == 0
+    assert capsys.readouterr().out == f"wrote {out}: 2 runs (seeds 0, 1), dqn:{out}\n"
+    small = egcs.load_config("paper", dict(map(parse_assignment, SMALL[3::2])))
+    env = egcs.parallel_env(config_for(f"dqn:{out}", small))
+    joined, *members = (DQNPolicy.load(path, env) for path in (out, *runs))
+    space = env.observation_space(env.possible_agents[0])["observation"]
+    x = torch.as_tensor(np.stack([space.sample() for _ in range(5)]))
+    assert len(joined.networks) == len(members[0].networks) == (1 if algo == "shared" else 2)
+    for i, q in enumerate(joined.networks):
+        mean = (members[0].networks[i](x) + members[1].networks[i](x)) / 2
+        assert torch.allclose(q(x), mean) and not torch.allclose(q(x), members[0].networks[i](x))
+    args = ["evaluate", *SMALL, "--policies", f"dqn:{out}", "--seeds", "0:1", "--json"]
+    assert main([*args, "--workers", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["policies"][f"dqn:{out}"]["mean"]["passengers"] > 0
+
+
+def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert train(a, "shared", 200) == 0
+    assert train(b, "shared", 200, "--hp", "seed=1", "--hp", "gamma=0.98") == 0
+    out = str(tmp_path / "e.pt")
+    capsys.readouterr()
+    assert main(["ensemble", str(a), str(a), "--out", out]) == 2
+    assert capsys.readouterr().err == (
+        "error: ensemble: its runs must have different seeds (got [0, 0])\n"
+    )
+    assert main(["ensemble", str(a), str(b), "--out", out]) == 2
+    assert capsys.readouterr().err == (
+        "error: ensemble: its runs differ in more than their seed, in (got 'gamma')\n"
+    )
+    assert main(["ensemble", str(a), "--out", out]) == 2
+    assert capsys.readouterr().err == "error: ensemble: needs two runs or more (got 1)\n"
+
+
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     out = tmp_path / "run"
     assert train(out, "shared", 200) == 0

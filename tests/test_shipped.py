@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from baselines.dqn.checkpoint import load_model
+from baselines.dqn.checkpoint import load_model, member
 from baselines.policy import check_policy_name, config_for, make_policy, run_episode, shipped_models
 from egcs.cli import main
 from egcs.config import ConfigError, bundled_configs, load_config
@@ -60,8 +60,9 @@ def test_an_unknown_model_name_is_one_line_naming_the_shipped_ones():
 
 def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     """``benchmarks/learning.py``'s ``TARGETS`` (what ``make models`` trains) name every
-    shipped model, with the config and hyperparameters its checkpoint records (a field
-    an older checkpoint lacks must be at its default)."""
+    shipped model, with the config, hyperparameters and training seeds (several: an
+    ensemble) its checkpoint records (a field an older checkpoint lacks must be at its
+    default)."""
     import dataclasses
     import importlib.util
     import sys
@@ -81,7 +82,9 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     for name, target in learning.TARGETS.items():
         payload = load_model(SHIPPED[name])
         hp = DQNConfig(algo=target.algo, steps=target.steps)
-        hp = hp.replace({**learning.AS_SHIPPED, **target.hp})
+        hp = hp.replace({**learning.AS_SHIPPED, **target.hp, "seed": target.seeds[0]})
+        seeds = [m["seed"] for m in payload.get("members", [member(payload)])]
+        assert seeds == list(target.seeds), name  # an ensemble's runs, each from its seed
         config = load_config(target.config, {**target.settings, **target.training})
         trained = load_config(payload["config"]).to_dict()  # older files: defaults filled in
         assert trained == training_config(config, hp).to_dict(), name

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from egcs.config import fail
+from egcs.config import fail, load_config
 
 FORMAT = "egcs-dqn/2"  # model.pt
 STATE_FORMAT = "egcs-dqn-state/6"  # state.pt: the pickled run, whose classes change
@@ -61,3 +61,42 @@ def load_model(path: str | Path) -> dict[str, Any]:
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise fail("checkpoint", f"not an {FORMAT} checkpoint", str(file))
     return payload
+
+
+#: What an ensemble's runs share besides their hyperparameters.
+SETTINGS = ("algo", "cars", "config", "observation", "layout")
+
+
+def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
+    """One ``model.pt`` payload of several runs trained alike but for their seeds: its
+    networks are theirs, run after run, played as the mean of their Q-values; its
+    ``members`` record each run's seed and kept step; the rest is the first run's. Runs
+    that differ in anything else they record are one :class:`ConfigError` line."""
+
+    def settings(payload: dict[str, Any]) -> dict[str, Any]:
+        hp = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in payload["hyperparameters"].items()
+        }
+        shared = {k: payload[k] for k in SETTINGS if k in payload}
+        shared["config"] = load_config(payload["config"]).to_dict()  # older: defaults filled in
+        return {**shared, **hp, "seed": None}
+
+    first = settings(payloads[0])
+    for other in map(settings, payloads[1:]):
+        # a field one run does not record (an older file, from before it) is not compared
+        differs = [key for key in first.keys() & other.keys() if first[key] != other[key]]
+        if differs:
+            raise fail(
+                "ensemble", "its runs differ in more than their seed, in", sorted(differs)[0]
+            )
+    members = [m for p in payloads for m in p.get("members", [member(p)])]
+    seeds = [m["seed"] for m in members]
+    if len(set(seeds)) < len(seeds):
+        raise fail("ensemble", "its runs must have different seeds", seeds)
+    networks = [state for p in payloads for state in p["networks"]]
+    return {**payloads[0], "members": members, "networks": networks, "versions": versions()}
+
+
+def member(payload: dict[str, Any]) -> dict[str, int]:
+    """What an ensemble records of one run: its seed and the step its networks were kept."""
+    return {"seed": payload["hyperparameters"]["seed"], "step": payload["step"]}

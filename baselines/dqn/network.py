@@ -43,6 +43,18 @@ class QNetwork(nn.Module):
         return self.value(h) + q - q.mean(dim=1, keepdim=True)
 
 
+class MeanQ(nn.Module):
+    """An ensemble: the mean of its members' Q-values (networks trained alike from other
+    seeds), whose greedy choice errs less than any one member's."""
+
+    def __init__(self, members: list[nn.Module]) -> None:
+        super().__init__()
+        self.members = nn.ModuleList(members)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.stack([q(obs) for q in self.members]).mean(dim=0)
+
+
 def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """The best legal action per row."""
     return q.masked_fill(~mask, -torch.inf).argmax(dim=1)

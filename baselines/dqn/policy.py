@@ -13,16 +13,19 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from baselines.dqn.checkpoint import load_model
-from baselines.dqn.network import QNetwork, masked_argmax
+from baselines.dqn.network import MeanQ, QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
 from baselines.fit import check_fits
 from egcs.assign import DISPATCHER, car_agents
 from egcs.sim import Action
 
 
-def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[QNetwork]:
+def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[nn.Module]:
+    """The checkpoint's networks, one shared or one per car; an ensemble's (``members``,
+    its networks stored member after member) as the :class:`MeanQ` of its members'."""
     hp = payload["hyperparameters"]
     nets = []
     for state in payload["networks"]:
@@ -30,7 +33,11 @@ def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[QNetw
         net.load_state_dict(state)
         net.eval()
         nets.append(net)
-    return nets
+    k = len(payload.get("members", [None]))  # older files: one member
+    if k == 1:
+        return nets
+    per = len(nets) // k
+    return [MeanQ(nets[i::per]) for i in range(per)]
 
 
 class DQNPolicy:
@@ -41,7 +48,7 @@ class DQNPolicy:
     def __init__(
         self,
         env: Any,
-        networks: list[QNetwork],
+        networks: list[nn.Module],
         parking: QuietParking | None,
         cars: Any = None,
     ) -> None:
