@@ -54,14 +54,17 @@ SQUARED = {"reward_scale": 0.001, "eval_metric": "mean_squared_wait_s2"}
 WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
-    "paper": Target("paper", hp={"gamma": 0.995}),
+    "paper": Target("paper", hp={"gamma": 0.995}, seeds=(0, 1, 2)),
     "office_4car": Target("office_4car", training=WAITING, steps=800_000),
     "office_4car_buttons": Target("office_4car", BUTTONS, WAITING, steps=800_000),
     "crites_barto": Target("crites_barto", hp=SQUARED),
     "crites_barto_independent": Target("crites_barto", algo="independent", hp=SQUARED),
     "crites_barto_buttons": Target("crites_barto", BUTTONS, hp=SQUARED),
     "up_peak": Target(
-        "up_peak", training=WAITING, hp={"eval_metric": "mean_wait_s", "park_when_covered": True}
+        "up_peak",
+        training=WAITING,
+        hp={"eval_metric": "mean_wait_s", "park_when_covered": True},
+        seeds=(0, 1, 2),
     ),
     "up_peak_dcs": Target("up_peak_dcs", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
     "heavy_day": Target("heavy_day", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
