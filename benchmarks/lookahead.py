@@ -5,9 +5,8 @@ plays every allowed action, then the rule, for a horizon on copies of the buildi
 takes the cheapest: with foresight the copies hold the day to come (an oracle), without
 only those who have arrived, and with ``--imagined`` those joined by the later arrivals
 of ``--futures`` days drawn anew from the profile. Each plays under every mask of
-``--masks``: ``legal`` (what
-the building allows) and ``constrained`` (Crites & Barto's constraints, the learner's
-mask). Prints the mean over the days of each one's mean total, mean wait and worst
+``--masks``: ``legal`` (what the building allows) and ``constrained`` (Crites & Barto's
+constraints, the learner's mask). Prints the mean over the days of each one's mean total, mean wait and worst
 total time, and its wall seconds a day.
 
     python benchmarks/lookahead.py [--config paper] [--base collective] [--seeds 900:903]
