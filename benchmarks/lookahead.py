@@ -6,8 +6,8 @@ takes the cheapest: with foresight the copies hold the day to come (an oracle), 
 only those who have arrived, and with ``--imagined`` those joined by the later arrivals
 of ``--futures`` days drawn anew from the profile. Each plays under every mask of
 ``--masks``: ``legal`` (what the building allows) and ``constrained`` (Crites & Barto's
-constraints, the learner's mask). Prints the mean over the days of each one's mean total, mean wait and worst
-total time, and its wall seconds a day.
+constraints, the learner's mask). Prints the mean over the days of each one's mean
+total, mean wait and worst total time, and its wall seconds a day.
 
     python benchmarks/lookahead.py [--config paper] [--base collective] [--seeds 900:903]
         [--horizons 120,300,600] [--without 120,300] [--imagined 300 --futures 4]

@@ -243,15 +243,21 @@ def cmd_configs(args: argparse.Namespace) -> int:
     return 0
 
 
+def checkpoints(command: str) -> Any:
+    """:mod:`baselines.dqn.checkpoint`, or one line saying ``command`` needs torch."""
+    try:
+        from baselines.dqn import checkpoint
+    except ModuleNotFoundError as exc:
+        raise ConfigError(
+            f"{command}: needs the learn extra, pip install 'egcs[learn]' (got {exc})"
+        ) from None
+    return checkpoint
+
+
 def cmd_models(args: argparse.Namespace) -> int:
     from baselines.policy import shipped_models
 
-    try:
-        from baselines.dqn.checkpoint import load_model
-    except ModuleNotFoundError as exc:
-        raise ConfigError(
-            f"models: needs the learn extra, pip install 'egcs[learn]' (got {exc})"
-        ) from None
+    load_model = checkpoints("models").load_model
     for name, path in shipped_models().items():
         payload = load_model(path)
         cfg = load_config(payload["config"])
@@ -272,16 +278,11 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 
 def cmd_ensemble(args: argparse.Namespace) -> int:
-    try:
-        from baselines.dqn.checkpoint import ensemble, load_model, save_atomic
-    except ModuleNotFoundError as exc:
-        raise ConfigError(
-            f"ensemble: needs the learn extra, pip install 'egcs[learn]' (got {exc})"
-        ) from None
+    checkpoint = checkpoints("ensemble")
     if len(args.runs) < 2:
         raise ConfigError(f"ensemble: needs two runs or more (got {len(args.runs)})")
-    payload = ensemble([load_model(run) for run in args.runs])
-    save_atomic(payload, Path(args.out))
+    payload = checkpoint.ensemble([checkpoint.load_model(run) for run in args.runs])
+    checkpoint.save_atomic(payload, Path(args.out))
     seeds = ", ".join(str(m["seed"]) for m in payload["members"])
     print(f"wrote {args.out}: {len(payload['members'])} runs (seeds {seeds}), dqn:{args.out}")
     return 0

@@ -209,9 +209,6 @@ def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
     """``Simulator.copy`` (what a planner steps) is a deep copy, faster: played on mid-day
     it ends with the records a deep copy ends with, and the original, untouched by
     either, then plays on to the same end."""
-    from baselines.dqn.lookahead import Planning
-    from egcs.episode import Episode
-
     env = egcs.parallel_env(config, overrides=overrides, trace=True)
     dispatcher = make_policy("eta", env, seed=0)
     obs, infos = env.reset(seed=0, options={"start_s": start, "end_s": start + 1800.0})
@@ -229,8 +226,7 @@ def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
     before = copy.deepcopy(state(sim))
     ends = []
     for twin in (sim.copy(), copy.deepcopy(sim)):
-        rule = make_policy("eta", Planning(twin, env.cars), seed=0)
-        Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+        plan_with_eta(twin, env)
         ends.append(state(twin))
     assert ends[0] == ends[1] and ends[0][0] != before[0]  # it played on
     assert state(sim) == before
@@ -239,17 +235,37 @@ def test_a_simulator_copy_plays_on_as_a_deep_copy_and_leaves_the_original_alone(
     assert state(sim) == ends[0]
 
 
-def test_a_simulator_copy_without_arrivals_has_no_one_else_come():
-    """``copy(arrivals=False)``: those already in the building are served as before, and
-    no one who has not arrived yet comes, in the copy alone."""
+def plan_with_eta(twin, env):
+    """Play ``eta`` on ``twin`` (a copy of ``env``'s building) to the env's end, as a
+    planner plays a copy."""
     from baselines.dqn.lookahead import Planning
     from egcs.episode import Episode
 
+    rule = make_policy("eta", Planning(twin, env.cars), seed=0)
+    Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+
+
+def office_morning():
+    """``office_4car`` 100 ``eta`` steps into a half hour from 08:00, and what plays it to
+    its end."""
     env = egcs.parallel_env("office_4car")
     dispatcher = make_policy("eta", env, seed=0)
     obs, infos = env.reset(seed=0, options={"start_s": 28800.0, "end_s": 30600.0})
     for _ in range(100):
         obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+
+    def play_on():
+        nonlocal obs, infos
+        while env.agents:
+            obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+
+    return env, play_on
+
+
+def test_a_simulator_copy_without_arrivals_has_no_one_else_come():
+    """``copy(arrivals=False)``: those already in the building are served as before, and
+    no one who has not arrived yet comes, in the copy alone."""
+    env, play_on = office_morning()
     sim = env.sim
 
     def arrived(s):
@@ -257,11 +273,9 @@ def test_a_simulator_copy_without_arrivals_has_no_one_else_come():
 
     now = arrived(sim)
     twin = sim.copy(arrivals=False)
-    rule = make_policy("eta", Planning(twin, env.cars), seed=0)
-    Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+    plan_with_eta(twin, env)
     assert twin.time == env.end_s and arrived(twin) == twin.n_finished == now
-    while env.agents:
-        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    play_on()
     assert arrived(sim) > now + 100
 
 
@@ -269,15 +283,9 @@ def test_a_simulator_copy_with_an_imagined_future_has_those_come_instead():
     """``copy(arrivals=False, future=stream)``: of ``stream`` those arriving after now come
     (numbered after the day's own) and are served, in the copy alone; those before now
     and the day's own later arrivals do not."""
-    from baselines.dqn.lookahead import Planning
-    from egcs.episode import Episode
     from egcs.traffic import Passengers
 
-    env = egcs.parallel_env("office_4car")
-    dispatcher = make_policy("eta", env, seed=0)
-    obs, infos = env.reset(seed=0, options={"start_s": 28800.0, "end_s": 30600.0})
-    for _ in range(100):
-        obs, _, _, _, infos = env.step(dispatcher.act(obs, infos))
+    env, play_on = office_morning()
     sim = env.sim
     now, n = sim.n_waiting + sim.n_riding + sim.n_finished, sim.n_passengers
     future = Passengers.from_rows(
@@ -289,8 +297,7 @@ def test_a_simulator_copy_with_an_imagined_future_has_those_come_instead():
         ]
     )
     twin = sim.copy(arrivals=False, future=future)
-    rule = make_policy("eta", Planning(twin, env.cars), seed=0)
-    Episode(twin, env.cars, env.mask, env.cost, env.end_s, True, None, None).play(rule.act)
+    plan_with_eta(twin, env)
     assert twin.n_passengers == n + 2 and twin.n_finished == now + 2
     assert twin.arrival_s[n:] == [sim.time + 10.0, sim.time + 20.0]
     assert (twin.origin[n:], twin.destination[n:]) == ([1, 7], [4, 1])
