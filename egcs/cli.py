@@ -279,8 +279,11 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 def cmd_ensemble(args: argparse.Namespace) -> int:
     checkpoint = checkpoints("ensemble")
-    if len(args.runs) < 2:
-        raise ConfigError(f"ensemble: needs two runs or more (got {len(args.runs)})")
+    out = Path(args.out)
+    if not out.parent.is_dir() or out.is_dir():
+        raise ConfigError(
+            f"ensemble --out: must be a file in an existing folder (got {args.out!r})"
+        )
     payload = checkpoint.ensemble([checkpoint.load_model(run) for run in args.runs])
     checkpoint.save_atomic(payload, Path(args.out))
     seeds = ", ".join(str(m["seed"]) for m in payload["members"])

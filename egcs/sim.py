@@ -319,11 +319,17 @@ class Simulator:
         :meth:`assign`, :meth:`advance`) and leaves this one as it was, the same day to
         come included, or with ``arrivals`` False no one arriving who has not arrived
         yet (what a planner without foresight knows; the copy is then never done, and
-        runs to the ``until`` it is given). With ``future`` (and ``arrivals`` False),
+        runs to the ``until`` it is given). With ``future`` (and ``arrivals`` False, else
+        a ValueError),
         those of that stream who arrive after now come instead, as passengers after this
         day's: a day to come imagined from the traffic's statistics (another draw of its
         profile), not known. What a day never changes is shared (the settings, the
         models and the stream); a deep copy gives the same, only slower."""
+        if future is not None and arrivals:
+            raise ValueError(
+                "copy: a future replaces the day's own arrivals, so arrivals must be False "
+                "(got arrivals=True)"
+            )
         twin = shallow_copy(self)
         if not arrivals:
             twin._arrivals, twin._next_arrival = [-1], 0  # -1: the end
@@ -340,13 +346,16 @@ class Simulator:
         twin.left_with = [row[:] for row in self.left_with]
         twin._queue = self._queue[:]
         twin._view = BuildingView(twin)
-        if future is not None and not arrivals:
+        if future is not None:
             twin._imagine(future.window(math.nextafter(self.time, math.inf), math.inf))
         return twin
 
     def _imagine(self, future: Passengers) -> None:
-        """Let ``future``'s passengers (none before now) arrive after this day's own: the
-        per-passenger records grow, so nothing of them is shared with the original."""
+        """Let ``future``'s passengers (none before now, in time order as a
+        :class:`Passengers` stream is) arrive after this day's own: the per-passenger
+        records grow, so nothing of them is shared with the original. The metrics of
+        :mod:`egcs.metrics` read the day's own stream and leave them out; a planner reads
+        the running costs."""
         n, rows = self.n_passengers, future.rows()
         self.arrival_s = self.arrival_s + [r[0] for r in rows]
         self.origin = self.origin + [r[1] for r in rows]

@@ -315,6 +315,8 @@ def test_an_ensemble_of_runs_plays_the_mean_of_their_q_values(tmp_path, capsys, 
 
 
 def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
+    """Runs of one seed, runs that differ in a hyperparameter, one run alone, or a place
+    it cannot write to are each refused in one line."""
     a, b = tmp_path / "a", tmp_path / "b"
     assert train(a, "shared", 200) == 0
     assert train(b, "shared", 200, "--hp", "seed=1", "--hp", "gamma=0.98") == 0
@@ -326,10 +328,15 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     )
     assert main(["ensemble", str(a), str(b), "--out", out]) == 2
     assert capsys.readouterr().err == (
-        "error: ensemble: its runs differ in more than their seed, in (got 'gamma')\n"
+        "error: ensemble: its runs must differ only in their seed (got gamma 0.99 and 0.98)\n"
     )
     assert main(["ensemble", str(a), "--out", out]) == 2
     assert capsys.readouterr().err == "error: ensemble: needs two runs or more (got 1)\n"
+    nowhere = str(tmp_path / "no" / "e.pt")
+    assert main(["ensemble", str(a), str(b), "--out", nowhere]) == 2
+    assert capsys.readouterr().err == (
+        f"error: ensemble --out: must be a file in an existing folder (got {nowhere!r})\n"
+    )
 
 
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
@@ -666,6 +673,19 @@ def test_the_lookahead_guide_takes_what_pays_later_on_a_copy_of_the_day():
         Action.UP: 0.0,
     }
     assert blind.act(obs, infos) == {car: Action.IDLE}
+    # imagining a day that holds that one passenger, it prices each action as foresight
+    # does; imagining it and an empty day, at half that
+    from egcs.traffic import Passengers
+
+    imagining = LookaheadGuide(env, "collective", horizon_s=300.0, foresight=False, futures=2)
+    imagining.imagined = [Passengers.from_rows(day["passengers"])] * 2
+    assert {a: imagining.cost_of({car: a}) for a in (Action.IDLE, Action.UP)} == costs
+    imagining.imagined[1] = Passengers.from_rows([])
+    assert {a: imagining.cost_of({car: a}) for a in (Action.IDLE, Action.UP)} == {
+        Action.IDLE: 42.5,
+        Action.UP: 40.0,
+    }
+    assert imagining.act(obs, infos) == {car: Action.UP}
 
 
 def test_a_lookahead_guide_imagines_days_of_its_own_from_the_profile():

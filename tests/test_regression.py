@@ -305,3 +305,5 @@ def test_a_simulator_copy_with_an_imagined_future_has_those_come_instead():
     assert all(twin.board_s[i] < twin.alight_s[i] for i in (n, n + 1))
     assert twin.time == env.end_s
     assert (sim.n_passengers, len(sim.arrival_s), len(sim.status)) == (n, n, n)
+    with pytest.raises(ValueError, match=r"^copy: a future replaces .* \(got arrivals=True\)$"):
+        sim.copy(future=future)

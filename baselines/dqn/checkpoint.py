@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from egcs.config import fail, load_config
+from egcs.config import ConfigError, fail, load_config
 
 FORMAT = "egcs-dqn/2"  # model.pt
 STATE_FORMAT = "egcs-dqn-state/6"  # state.pt: the pickled run, whose classes change
@@ -73,6 +73,9 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     ``members`` record each run's seed and kept step; the rest is the first run's. Runs
     that differ in anything else they record are one :class:`ConfigError` line."""
 
+    if len(payloads) < 2:
+        raise fail("ensemble", "needs two runs or more", len(payloads))
+
     def settings(payload: dict[str, Any]) -> dict[str, Any]:
         hp = {
             k: tuple(v) if isinstance(v, list) else v for k, v in payload["hyperparameters"].items()
@@ -84,10 +87,12 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     first = settings(payloads[0])
     for other in map(settings, payloads[1:]):
         # a field one run does not record (an older file, from before it) is not compared
-        differs = [key for key in first.keys() & other.keys() if first[key] != other[key]]
+        differs = sorted(key for key in first.keys() & other.keys() if first[key] != other[key])
         if differs:
-            raise fail(
-                "ensemble", "its runs differ in more than their seed, in", sorted(differs)[0]
+            key = differs[0]
+            raise ConfigError(
+                f"ensemble: its runs must differ only in their seed "
+                f"(got {key} {first[key]!r} and {other[key]!r})"
             )
     members = [m for p in payloads for m in p.get("members", [member(p)])]
     seeds = [m["seed"] for m in members]

@@ -25,10 +25,15 @@ from baselines.policy import Infos, Observations, Policy, make_policy
 from egcs.config import fail
 from egcs.episode import Episode
 from egcs.sim import BuildingView, Simulator
-from egcs.traffic import generate
+from egcs.traffic import Passengers, generate
 
 #: Mixed into the seed of the imagined days, so that they are never the day's own draw.
 FUTURES_STREAM = 0xF07
+
+
+def imagining(seed: int | None) -> np.random.Generator:
+    """The stream the imagined days of ``seed``'s day are drawn from (None: fresh entropy)."""
+    return np.random.default_rng(None if seed is None else [FUTURES_STREAM, seed])
 
 
 class Planning:
@@ -66,21 +71,27 @@ class LookaheadGuide:
         self.base: Policy = make_policy(base, env, seed)
         if getattr(self.base, "needs_observations", True):
             raise fail("LookaheadGuide base", "must be a heuristic that reads the building", base)
+        if futures < 0:
+            raise fail("LookaheadGuide futures", "must be 0 (none) or more", futures)
         if futures and foresight:
             raise fail("LookaheadGuide futures", "needs foresight off", futures)
         self.horizon_s = horizon_s
         self.foresight = foresight
         self.futures = futures
-        self.seed = seed
-        self.reset(seed)
+        self.rng = imagining(seed)
+        self.imagined = self.imagine()
 
     def reset(self, seed: int | None = None) -> None:
-        """Reset the base; with ``futures``, draw them for the next day (from ``seed``'s
-        own stream, never the day's, or on from the last draws)."""
+        """Reset the base and, with ``futures``, draw the next day's: from ``seed``'s own
+        stream (never the day's own draw) if given, else the next ones of the last."""
         self.base.reset(seed)
-        if seed is not None or not hasattr(self, "rng"):
-            self.rng = np.random.default_rng([FUTURES_STREAM, self.seed if seed is None else seed])
-        self.imagined = [generate(self.env.config, self.rng) for _ in range(self.futures)]
+        if seed is not None:
+            self.rng = imagining(seed)
+        self.imagined = self.imagine()
+
+    def imagine(self) -> list[Passengers]:
+        """``futures`` days drawn anew from the traffic profile."""
+        return [generate(self.env.config, self.rng) for _ in range(self.futures)]
 
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]:
         env, sim = self.env, self.env.sim
@@ -109,7 +120,12 @@ class LookaheadGuide:
             return self.rollout(actions, self.env.sim.copy(arrivals=self.foresight))
         sim = self.env.sim
         return float(
-            np.mean([self.rollout(actions, sim.copy(False, day)) for day in self.imagined])
+            np.mean(
+                [
+                    self.rollout(actions, sim.copy(arrivals=False, future=day))
+                    for day in self.imagined
+                ]
+            )
         )
 
     def rollout(self, actions: dict[str, int], sim: Simulator) -> float:

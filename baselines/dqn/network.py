@@ -45,7 +45,7 @@ class QNetwork(nn.Module):
 
 class MeanQ(nn.Module):
     """An ensemble: the mean of its members' Q-values (networks trained alike from other
-    seeds), whose greedy choice errs less than any one member's."""
+    seeds), over which a greedy choice averages out some of each member's errors."""
 
     def __init__(self, members: list[nn.Module]) -> None:
         super().__init__()
