@@ -5,7 +5,8 @@ with the settings its shipped model was trained with. By default this evaluates 
 shipped models (``dqn:NAME``) beside naive, collective, eta and the base-line/n threshold
 on seeds 0..9, which training never draws (training days come from seeds >= 10000), and
 prints one table per target: the README's learning table. ``--train`` first trains every
-target from scratch into ``--out`` (timed) and evaluates those; ``--ship`` then copies
+target from scratch into ``--out`` (timed; a target of several seeds as ``NAME/seed_S``
+folders and their ensemble ``NAME/model.pt``) and evaluates those; ``--ship`` then copies
 each model into the package (``make models``).
 
     python benchmarks/learning.py [--targets paper,office_4car] [--train [--ship]]
@@ -37,7 +38,7 @@ class Target:
     algo: str = "shared"
     steps: int = 400_000
     hp: dict[str, Any] = field(default_factory=dict)  # DQNConfig overrides
-    seeds: tuple[int, ...] = (0,)  # training seeds; several: an ensemble of their runs
+    seeds: tuple[int, ...] = (0,)  # training seeds (not in hp); several: their runs' ensemble
 
 
 #: The shipped models, by name. Groups train on hall waiting (``env.reward=waiting``):

@@ -13,6 +13,7 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from egcs.config import ConfigError, bundled_configs, fail, load_config, parse_assignment
@@ -243,7 +244,7 @@ def cmd_configs(args: argparse.Namespace) -> int:
     return 0
 
 
-def checkpoints(command: str) -> Any:
+def checkpoints(command: str) -> ModuleType:
     """:mod:`baselines.dqn.checkpoint`, or one line saying ``command`` needs torch."""
     try:
         from baselines.dqn import checkpoint
@@ -252,6 +253,11 @@ def checkpoints(command: str) -> Any:
             f"{command}: needs the learn extra, pip install 'egcs[learn]' (got {exc})"
         ) from None
     return checkpoint
+
+
+def listed(members: list[dict[str, int]], key: str) -> str:
+    """An ensemble's members' ``key`` (seed or step), comma-separated."""
+    return ", ".join(str(m[key]) for m in members)
 
 
 def cmd_models(args: argparse.Namespace) -> int:
@@ -264,10 +270,8 @@ def cmd_models(args: argparse.Namespace) -> int:
         hp = payload["hyperparameters"]
         members = payload.get("members")
         if members:
-            seeds = ", ".join(str(m["seed"]) for m in members)
-            steps = ", ".join(str(m["step"]) for m in members)
-            what = f"ensemble of {len(members)} {payload['algo']} DQNs (seeds {seeds})"
-            what += f" kept at steps {steps}"
+            what = f"ensemble of {len(members)} {payload['algo']} DQNs (seeds "
+            what += f"{listed(members, 'seed')}) kept at steps {listed(members, 'step')}"
         else:
             what = f"{payload['algo']} DQN kept at step {payload['step']}"
         print(
@@ -286,8 +290,10 @@ def cmd_ensemble(args: argparse.Namespace) -> int:
         )
     payload = checkpoint.ensemble([checkpoint.load_model(run) for run in args.runs])
     checkpoint.save_atomic(payload, Path(args.out))
-    seeds = ", ".join(str(m["seed"]) for m in payload["members"])
-    print(f"wrote {args.out}: {len(payload['members'])} runs (seeds {seeds}), dqn:{args.out}")
+    members = payload["members"]
+    print(
+        f"wrote {args.out}: {len(members)} runs (seeds {listed(members, 'seed')}), dqn:{args.out}"
+    )
     return 0
 
 

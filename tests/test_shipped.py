@@ -53,6 +53,22 @@ def test_models_lists_every_shipped_model(capsys):
     assert [line.split()[0] for line in out.splitlines()] == [f"dqn:{n}" for n in SHIPPED]
 
 
+def test_models_shows_an_ensembles_seeds_and_steps(capsys):
+    assert main(["models"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    ensembles = 0
+    for name, path in SHIPPED.items():
+        payload = load_model(path)
+        members = payload.get("members", [])
+        if members:
+            ensembles += 1
+            seeds = ", ".join(str(m["seed"]) for m in members)
+            steps = ", ".join(str(m["step"]) for m in members)
+            start = f"dqn:{name:<26} ensemble of {len(members)} {payload['algo']} DQNs "
+            assert f"{start}(seeds {seeds}) kept at steps {steps} of " in "\n".join(lines)
+    assert ensembles >= 1
+
+
 def test_an_unknown_model_name_is_one_line_naming_the_shipped_ones():
     with pytest.raises(ConfigError, match=r"shipped: .*paper.* \(got 'dqn:nope'\)"):
         check_policy_name("dqn:nope")
