@@ -74,17 +74,11 @@ def test_an_unknown_model_name_is_one_line_naming_the_shipped_ones():
         check_policy_name("dqn:nope")
 
 
-def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
-    """``benchmarks/learning.py``'s ``TARGETS`` (what ``make models`` trains) name every
-    shipped model, with the config, hyperparameters and training seeds (several: an
-    ensemble) its checkpoint records (a field an older checkpoint lacks must be at its
-    default)."""
-    import dataclasses
+def learning_module():
+    """``benchmarks/learning.py``, imported (it is a script, not a package module)."""
     import importlib.util
     import sys
     from pathlib import Path
-
-    from baselines.dqn.train import DQNConfig, training_config
 
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "learning.py"
     spec = importlib.util.spec_from_file_location("learning", path)
@@ -94,6 +88,40 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
         spec.loader.exec_module(learning)
     finally:
         del sys.modules[spec.name]
+    return learning
+
+
+def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_path, capsys):
+    """What ``make models`` does for a target with ``seeds``: a run folder per seed, and
+    their ensemble as the target's ``model.pt``, recording each run's seed and step."""
+    learning = learning_module()
+    small = {"building.cars": 2, "traffic.profile": "uniform", "traffic.rate_per_s": 0.05,
+             "traffic.duration_s": 400, "env.end_s": 28200}  # fmt: skip
+    fast = {"learning_starts": 64, "batch_size": 32, "num_envs": 2, "buffer_size": 2000,
+            "hidden": (32,), "eval_seeds": (900,), "epsilon_decay_steps": 300,
+            "eval_every": 100}  # fmt: skip
+    target = learning.Target("paper", small, steps=200, hp=fast, seeds=(0, 3))
+    out = learning.train("tiny", target, tmp_path / "tiny")
+    assert capsys.readouterr().out.startswith("tiny: trained 2 shared DQNs for 200 steps in ")
+    runs = [load_model(out / f"seed_{seed}") for seed in (0, 3)]
+    joined = load_model(out)
+    assert [r["hyperparameters"]["seed"] for r in runs] == [0, 3]
+    assert joined["members"] == [
+        {"seed": r["hyperparameters"]["seed"], "step": r["step"]} for r in runs
+    ]
+    assert len(joined["networks"]) == 2
+
+
+def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
+    """``benchmarks/learning.py``'s ``TARGETS`` (what ``make models`` trains) name every
+    shipped model, with the config, hyperparameters and training seeds (several: an
+    ensemble) its checkpoint records (a field an older checkpoint lacks must be at its
+    default)."""
+    import dataclasses
+
+    from baselines.dqn.train import DQNConfig, training_config
+
+    learning = learning_module()
     assert set(learning.TARGETS) == set(SHIPPED)
     for name, target in learning.TARGETS.items():
         payload = load_model(SHIPPED[name])
