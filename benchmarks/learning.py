@@ -105,7 +105,12 @@ def check(args: argparse.Namespace) -> list[str]:
     """The target names asked for; a bad one, or ``--ship`` alone, is one line."""
     if args.ship and not args.train:
         raise fail("--ship", "needs --train (it ships the models that run trains)", "--ship")
-    names = args.targets.split(",")
+    return target_names(args.targets)
+
+
+def target_names(text: str) -> list[str]:
+    """The comma-separated target names of ``--targets``; an unknown one is one line."""
+    names = text.split(",")
     for name in names:
         if name not in TARGETS:
             raise fail("--targets", f"unknown target; known: {', '.join(TARGETS)}", name)

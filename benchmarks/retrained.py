@@ -16,7 +16,7 @@ import argparse
 import platform
 from pathlib import Path
 
-from learning import TARGETS
+from learning import TARGETS, target_names
 
 import egcs
 from baselines.dqn.train import DQNConfig
@@ -39,10 +39,11 @@ def main() -> None:
     parser.add_argument("--seeds", default="900:930")
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
-    names = args.targets.split(",")
+    try:
+        names = target_names(args.targets)
+    except egcs.ConfigError as exc:
+        parser.exit(2, f"error: {exc}\n")
     for name in names:
-        if name not in TARGETS:
-            parser.exit(2, f"error: {fail('--targets', 'unknown target', name)}\n")
         if not (Path(args.runs) / name / "model.pt").is_file():
             parser.exit(
                 2, f"error: {fail('--runs', f'no run folder {name} with a model.pt', args.runs)}\n"

@@ -289,7 +289,7 @@ def cmd_ensemble(args: argparse.Namespace) -> int:
             f"ensemble --out: must be a file in an existing folder (got {args.out!r})"
         )
     payload = checkpoint.ensemble([checkpoint.load_model(run) for run in args.runs])
-    checkpoint.save_atomic(payload, Path(args.out))
+    checkpoint.save_atomic(payload, out)
     members = payload["members"]
     print(
         f"wrote {args.out}: {len(members)} runs (seeds {listed(members, 'seed')}), dqn:{args.out}"

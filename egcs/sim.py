@@ -256,18 +256,18 @@ class Simulator:
         self.run_loads_kg: list[float] | None = [] if trace else None
 
         self.passengers = passengers
-        rows = passengers.rows()
-        self.arrival_s = [r[0] for r in rows]
-        self.origin = [r[1] for r in rows]
-        self.destination = [r[2] for r in rows]
-        self.weight_kg = [r[3] for r in rows]
-        n = self.n_passengers = len(rows)
+        self.arrival_s: list[float] = []
+        self.origin: list[int] = []
+        self.destination: list[int] = []
+        self.weight_kg: list[float] = []
+        self.status: list[int] = []
+        self.car_of: list[int] = []
+        self.board_s: list[float] = []
+        self.alight_s: list[float] = []
+        self.n_passengers = 0
+        n = len(self._admit(passengers))
         # advance stops for good once this many have finished (n + 1: never)
         self._stop_after = n if stop_when_done else n + 1
-        self.status = [_NOT_ARRIVED] * n
-        self.car_of = [-1] * n
-        self.board_s = [float("nan")] * n
-        self.alight_s = [float("nan")] * n
         # queues[direction][floor]: waiting passengers in arrival order
         self.queues: list[list[list[int]]] = [
             [],
@@ -320,10 +320,9 @@ class Simulator:
         come included, or with ``arrivals`` False no one arriving who has not arrived
         yet (what a planner without foresight knows; the copy is then never done, and
         runs to the ``until`` it is given). With ``future`` (and ``arrivals`` False, else
-        a ValueError),
-        those of that stream who arrive after now come instead, as passengers after this
-        day's: a day to come imagined from the traffic's statistics (another draw of its
-        profile), not known. What a day never changes is shared (the settings, the
+        a ValueError), those of that stream who arrive after now come instead, numbered
+        after this day's: a day to come imagined from the traffic's statistics (another
+        draw of its profile), not known. What a day never changes is shared (the settings, the
         models and the stream); a deep copy gives the same, only slower."""
         if future is not None and arrivals:
             raise ValueError(
@@ -350,24 +349,30 @@ class Simulator:
             twin._imagine(future.window(math.nextafter(self.time, math.inf), math.inf))
         return twin
 
+    def _admit(self, stream: Passengers) -> range:
+        """Number ``stream``'s passengers after those already recorded, not arrived yet,
+        and return their indices. The per-passenger records are new lists, so a copy that
+        admits more shares none of them with its original."""
+        n, k = self.n_passengers, len(stream)
+        self.arrival_s = self.arrival_s + stream.time_s.tolist()
+        self.origin = self.origin + stream.start_floor.tolist()
+        self.destination = self.destination + stream.destination_floor.tolist()
+        self.weight_kg = self.weight_kg + stream.weight_kg.tolist()
+        self.status = self.status + [_NOT_ARRIVED] * k
+        self.car_of = self.car_of + [-1] * k
+        self.board_s = self.board_s + [math.nan] * k
+        self.alight_s = self.alight_s + [math.nan] * k
+        self.n_passengers = n + k
+        return range(n, n + k)
+
     def _imagine(self, future: Passengers) -> None:
         """Let ``future``'s passengers (none before now, in time order as a
-        :class:`Passengers` stream is) arrive after this day's own: the per-passenger
-        records grow, so nothing of them is shared with the original. The metrics of
-        :mod:`egcs.metrics` read the day's own stream and leave them out; a planner reads
-        the running costs."""
-        n, rows = self.n_passengers, future.rows()
-        self.arrival_s = self.arrival_s + [r[0] for r in rows]
-        self.origin = self.origin + [r[1] for r in rows]
-        self.destination = self.destination + [r[2] for r in rows]
-        self.weight_kg = self.weight_kg + [r[3] for r in rows]
-        self.status = self.status + [_NOT_ARRIVED] * len(rows)
-        self.car_of = self.car_of + [-1] * len(rows)
-        self.board_s = self.board_s + [math.nan] * len(rows)
-        self.alight_s = self.alight_s + [math.nan] * len(rows)
-        self.n_passengers = n + len(rows)
-        self._stop_after += len(rows)  # still everyone (or never)
-        self._arrivals = [*range(n, n + len(rows)), -1]  # rows come in time order
+        :class:`Passengers` stream is) arrive instead of the day's own to come. The
+        metrics of :mod:`egcs.metrics` read the day's own stream and leave them out; a
+        planner reads the running costs."""
+        imagined = self._admit(future)
+        self._stop_after += len(imagined)  # still everyone (or never)
+        self._arrivals = [*imagined, -1]
 
     # --- reading the state ----------------------------------------------------------
 

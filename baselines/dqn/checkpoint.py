@@ -72,7 +72,6 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     networks are theirs, run after run, played as the mean of their Q-values; its
     ``members`` record each run's seed and kept step; the rest is the first run's. Runs
     that differ in anything else they record are one :class:`ConfigError` line."""
-
     if len(payloads) < 2:
         raise fail("ensemble", "needs two runs or more", len(payloads))
 

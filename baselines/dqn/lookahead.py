@@ -17,6 +17,7 @@ for: it takes the base's choice.
 from __future__ import annotations
 
 import copy
+from statistics import fmean
 from typing import Any
 
 import numpy as np
@@ -116,17 +117,11 @@ class LookaheadGuide:
         of the env's running cost (person-seconds under ``system`` and ``waiting``, s²
         under ``squared_waiting``, plus any energy weight), undiscounted, before
         ``reward_scale``; with ``futures``, its mean over them."""
-        if not self.futures:
-            return self.rollout(actions, self.env.sim.copy(arrivals=self.foresight))
         sim = self.env.sim
-        return float(
-            np.mean(
-                [
-                    self.rollout(actions, sim.copy(arrivals=False, future=day))
-                    for day in self.imagined
-                ]
-            )
-        )
+        if not self.imagined:
+            return self.rollout(actions, sim.copy(arrivals=self.foresight))
+        copies = (sim.copy(arrivals=False, future=day) for day in self.imagined)
+        return fmean(self.rollout(actions, twin) for twin in copies)
 
     def rollout(self, actions: dict[str, int], sim: Simulator) -> float:
         """The cost on ``sim`` (a copy of the building) of ``actions``, then the base."""

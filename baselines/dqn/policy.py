@@ -33,10 +33,10 @@ def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[nn.Mo
         net.load_state_dict(state)
         net.eval()
         nets.append(net)
-    k = len(payload.get("members", [None]))  # older files: one member
-    if k == 1:
+    k = len(payload.get("members", ()))  # 0: not an ensemble
+    if k < 2:
         return nets
-    per = len(nets) // k
+    per = len(nets) // k  # networks per run: one shared, or one per car
     return [MeanQ(nets[i::per]) for i in range(per)]
 
 
