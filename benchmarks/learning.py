@@ -7,7 +7,7 @@ on seeds 0..9, which training never draws (training days come from seeds >= 1000
 prints one table per target: the README's learning table. ``--train`` first trains every
 target from scratch into ``--out`` (timed; a target of several seeds as ``NAME/seed_S``
 folders and their ensemble ``NAME/model.pt``) and evaluates those; ``--ship`` then copies
-each model into the package (``make models``).
+each model into the package, its weights in half precision (``make models``).
 
     python benchmarks/learning.py [--targets paper,office_4car] [--train [--ship]]
 """
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import platform
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,8 +91,7 @@ def main() -> None:
         if args.train:
             policy = f"dqn:{train(name, target, Path(args.out) / name)}"
             if args.ship:
-                SHIPPED_MODELS.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(Path(args.out) / name / "model.pt", SHIPPED_MODELS / f"{name}.pt")
+                ship(Path(args.out) / name, name)
                 policy = f"dqn:{name}"
         cfg = egcs.load_config(target.config, target.settings)
         results, _ = evaluate(cfg, [*REFERENCE_POLICIES, policy], seeds, progress=False)
@@ -136,6 +134,15 @@ def train(name: str, target: Target, out: Path) -> Path:
     what = f"{target.algo} DQN" if len(runs) == 1 else f"{len(runs)} {target.algo} DQNs"
     print(f"{name}: trained {what} for {target.steps} steps in {minutes:.1f} min")
     return out
+
+
+def ship(run: Path, name: str) -> None:
+    """Copy the model of ``run`` into the package as ``dqn:name``, compacted (float16
+    weights: the shipped models are a few MB in all)."""
+    from baselines.dqn.checkpoint import compact, load_model, save_atomic
+
+    SHIPPED_MODELS.mkdir(parents=True, exist_ok=True)
+    save_atomic(compact(load_model(run)), SHIPPED_MODELS / f"{name}.pt")
 
 
 if __name__ == "__main__":

@@ -339,6 +339,38 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     )
 
 
+def test_a_compact_model_plays_its_weights_rounded_to_half_precision(tmp_path):
+    """What ``make models`` ships: weights and biases in float16, about half the bytes,
+    the input scaling as it was; loaded, its networks are the run's with each weight
+    rounded to the nearest float16."""
+    import egcs
+    from baselines.dqn.checkpoint import compact, load_model, save_atomic
+    from baselines.dqn.policy import DQNPolicy
+    from baselines.policy import config_for
+    from egcs.config import parse_assignment
+
+    run, out = tmp_path / "run", tmp_path / "compact.pt"
+    assert train(run, "shared", 200, "--hp", "hidden=[256,256]") == 0
+    full = load_model(run)
+    save_atomic(compact(full), out)
+    assert out.stat().st_size < 0.6 * (run / "model.pt").stat().st_size
+    (state,), (halved,) = full["networks"], load_model(out)["networks"]
+    assert halved.keys() == state.keys()
+    for key, value in halved.items():
+        if key.endswith(("weight", "bias")):
+            assert value.dtype == torch.float16 and torch.equal(value, state[key].half())
+        else:  # low, span
+            assert value.dtype == torch.float32 and torch.equal(value, state[key])
+    small = egcs.load_config("paper", dict(map(parse_assignment, SMALL[3::2])))
+    env = egcs.parallel_env(config_for(f"dqn:{run}", small))
+    (q_full,), (q_half,) = (DQNPolicy.load(path, env).networks for path in (run, out))
+    assert all(p.dtype == torch.float32 for p in q_half.parameters())
+    space = env.observation_space(env.possible_agents[0])["observation"]
+    x = torch.as_tensor(np.stack([space.sample() for _ in range(5)]))
+    assert torch.allclose(q_half(x), q_full(x), rtol=1e-2, atol=1e-3)
+    assert not torch.equal(q_half(x), q_full(x))  # rounded, not the same weights
+
+
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     out = tmp_path / "run"
     assert train(out, "shared", 200) == 0

@@ -101,6 +101,17 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     return {**payloads[0], "members": members, "networks": networks, "versions": versions()}
 
 
+def compact(payload: dict[str, Any]) -> dict[str, Any]:
+    """``payload`` as the package ships it: its networks' weights and biases in half
+    precision (float16, half the bytes; ``load_state_dict`` reads them into float32
+    networks), the input scaling (``low``, ``span``) as it was."""
+
+    def half(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return {k: v.half() if k.endswith(("weight", "bias")) else v for k, v in state.items()}
+
+    return {**payload, "networks": [half(state) for state in payload["networks"]]}
+
+
 def member(payload: dict[str, Any]) -> dict[str, int]:
     """What an ensemble records of one run: its seed and the step its networks were kept."""
     return {"seed": payload["hyperparameters"]["seed"], "step": payload["step"]}
