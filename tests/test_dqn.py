@@ -752,6 +752,37 @@ def test_lookahead_needs_a_heuristic_guide_and_learned_cars(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_learned_guide_plays_an_earlier_runs_policy_on_the_cars_observations(tmp_path):
+    """With ``--hp guide=dqn:RUN`` an exploring car that follows its guide takes what the
+    earlier run's greedy policy takes on the building's own observations."""
+    import egcs
+    from baselines.dqn.policy import DQNPolicy
+    from baselines.dqn.train import DQNConfig, Run
+    from egcs.config import parse_assignment
+
+    first = tmp_path / "first"
+    assert train(first, "shared", 200) == 0
+    cfg = egcs.load_config("paper", dict(map(parse_assignment, SMALL[3::2])))
+    hp = DQNConfig(num_envs=2, hidden=(8,), buffer_size=10, guide_share=1.0)
+    run = Run(cfg, hp.replace({"guide": f"dqn:{first}"}))
+    assert all(isinstance(guide, DQNPolicy) for guide in run.guides)
+    earlier = DQNPolicy.load(first, run.buildings[0])
+    choices = 0
+    for _ in range(60):
+        expected = []
+        for b, building in enumerate(run.buildings):
+            cars = list(enumerate(run.learned, start=b * run.n_learned))
+            infos = {agent: {"deciding": bool(run.deciding[j])} for j, agent in cars}
+            expected.append(earlier.act(building.unwrapped._observations(), infos))
+        actions = run.act(eps=1.0)
+        for j in np.flatnonzero(run.deciding):
+            b, car = divmod(j, run.n_learned)
+            assert run.mask[j][actions[j]] and actions[j] == expected[b][run.learned[car]]
+            choices += int(run.mask[j].sum() > 1)
+        run.env_step(actions)
+    assert choices > 5
+
+
 def test_a_lookahead_guide_chooses_within_the_learners_masks():
     """With ``lookahead_s``, an exploring car that follows its guide takes the guide's
     choice among the actions the learner's own mask (the parking rule included) allows."""
@@ -765,7 +796,7 @@ def test_a_lookahead_guide_chooses_within_the_learners_masks():
     assert all(isinstance(guide, LookaheadGuide) for guide in run.guides)
     choices = 0
     for _ in range(30):
-        expected = [guide.act(run.guide_masks(b), {}) for b, guide in enumerate(run.guides)]
+        expected = [guide.act(*run.guide_view(b)) for b, guide in enumerate(run.guides)]
         actions = run.act(eps=1.0)
         for j in np.flatnonzero(run.deciding):
             b, car = divmod(j, cfg.n_cars)

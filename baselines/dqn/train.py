@@ -160,7 +160,9 @@ class DQNConfig:
     guide: str = "eta"
     """Dispatcher that exploration leans on ("" for none): an exploring car takes its
     action with chance ``guide_share``, else a uniform legal action (an exploring
-    dispatcher follows ``etd``, whichever guide is named).
+    dispatcher follows ``etd``, whichever guide is named). A learned one (``dqn:NAME``
+    or ``dqn:PATH``, trained on this observation encoding) decides from the cars'
+    observations, so a run can start from an earlier run's policy.
     The greedy policy that is evaluated never consults it."""
     guide_share: float = 0.8
     """Share of exploring decisions that follow ``guide``."""
@@ -402,19 +404,21 @@ class Run:
             return env_masks.astype(bool)
         return self.parking(obs, env_masks)
 
-    def guide_masks(self, b: int) -> dict[str, dict[str, np.ndarray]]:
-        """What building copy ``b``'s guide is shown: with ``lookahead_s``, the learner's
-        masks of its deciding cars, to choose within; else nothing (a heuristic guide
-        acts on the building, and a choice it makes outside them is replaced by a
-        uniform legal one)."""
-        if not self.hp.lookahead_s:
-            return {}
-        first = b * self.n_learned
-        return {
-            agent: {"action_mask": self.mask[first + k]}
-            for k, agent in enumerate(self.learned)
-            if self.deciding[first + k]
-        }
+    def guide_view(self, b: int) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, bool]]]:
+        """What building copy ``b``'s guide is shown, as observations and infos: a learned
+        guide (``dqn:NAME``) every car's observation, env mask and ``deciding``, which it
+        decides from; a looking-ahead one the learner's masks of its deciding cars, to
+        choose within; a heuristic nothing (it acts on the building, and a choice it makes
+        outside the learner's masks is replaced by a uniform legal one)."""
+        cars = list(enumerate(self.learned, start=b * self.n_learned))
+        if self.hp.guide.startswith("dqn:"):
+            x, masks = self.obs["observation"], self.obs["action_mask"]
+            views = {agent: {"observation": x[j], "action_mask": masks[j]} for j, agent in cars}
+            return views, {agent: {"deciding": bool(self.deciding[j])} for j, agent in cars}
+        if self.hp.lookahead_s:
+            deciding = [(j, agent) for j, agent in cars if self.deciding[j]]
+            return {agent: {"action_mask": self.mask[j]} for j, agent in deciding}, {}
+        return {}, {}
 
     def act(self, eps: float) -> np.ndarray:
         """Masked ε-greedy for the deciding agents, batched per network; action 0 (a car's
@@ -437,7 +441,7 @@ class Run:
                 elif self.guides and self.rng.random() < self.hp.guide_share:
                     b, agent = divmod(j, self.n_learned)
                     if b not in guided:
-                        guided[b] = self.guides[b].act(self.guide_masks(b), {})
+                        guided[b] = self.guides[b].act(*self.guide_view(b))
                     actions[j] = guided[b][self.learned[agent]]
                     by_guide = bool(masks[j][actions[j]])
                     if not by_guide:  # the guide broke a constraint
