@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+import torch
 
 from baselines.dqn.checkpoint import load_model, member
 from baselines.policy import check_policy_name, config_for, make_policy, run_episode, shipped_models
@@ -39,6 +40,16 @@ def test_a_shipped_model_dispatches_the_busiest_hour_of_its_building(name):
     )
     # a shipped model that waits longer than the paper's naive rule is a broken one
     assert learned["mean_wait_s"] < naive["mean_wait_s"]
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_a_shipped_model_is_stored_compact(name):
+    """As ``make models`` ships them: weights and biases in half precision, the input
+    scaling in full (``checkpoint.compact``)."""
+    for state in load_model(SHIPPED[name])["networks"]:
+        for key, value in state.items():
+            half = key.endswith(("weight", "bias"))
+            assert value.dtype == (torch.float16 if half else torch.float32), (name, key)
 
 
 def test_a_shipped_model_runs_from_the_command_line(capsys):
