@@ -416,12 +416,15 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
         ("eval_every=0", "--hp eval_every: must be in [1, inf) (got 0)"),
         ("num_envs=0", "--hp num_envs: must be in [1, inf) (got 0)"),
         ("eval_seeds=[]", "--hp eval_seeds: must name at least one held-out day (got [])"),
+        ("guide=etaa", "policy: unknown policy, expected one of random, naive, collective, eta,"),
+        ("guide=dqn:office_4car", "dqn:office_4car: observation layout differs from the one"),
     ],
 )
 def test_bad_hyperparameters_are_one_line(tmp_path, capsys, hp, message):
     out = tmp_path / "x"
     assert main(["train", *SMALL, "--out", str(out), "--hp", hp]) == 2
-    assert capsys.readouterr().err == f"error: {message}\n"
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {message}") and err.count("\n") == 1
     assert not out.exists()
 
 

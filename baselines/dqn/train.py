@@ -673,8 +673,8 @@ def train(
         import matplotlib  # noqa: F401 - the learning curve needs it at every checkpoint
     except ModuleNotFoundError:
         raise fail("egcs train", "needs matplotlib: pip install 'egcs[learn]'", "none") from None
+    run = load_run(out) if resume else Run(config, hp)  # a guide that does not fit: no folder
     out.mkdir(parents=True, exist_ok=True)
-    run = load_run(out) if resume else Run(config, hp)
     if resume:
         for key in set(given) - {"steps"}:
             if getattr(hp, key) != getattr(run.hp, key):
