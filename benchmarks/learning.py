@@ -55,7 +55,6 @@ WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
     "paper": Target("paper", hp={"gamma": 0.995}, seeds=(0, 1, 2, 3, 4)),
-    "office_4car_from_eta": Target("office_4car", training=WAITING, steps=800_000, seeds=(0, 1, 2)),
     "office_4car": Target("office_4car", training=WAITING, steps=800_000, seeds=(0, 1, 2)),
     "office_4car_buttons": Target("office_4car", BUTTONS, WAITING, steps=800_000),
     "crites_barto": Target("crites_barto", hp=SQUARED),
