@@ -770,20 +770,33 @@ def test_a_learned_guide_plays_an_earlier_runs_policy_on_the_cars_observations(t
     run = Run(cfg, hp.replace({"guide": f"dqn:{first}"}))
     assert all(isinstance(guide, DQNPolicy) for guide in run.guides)
     earlier = DQNPolicy.load(first, run.buildings[0])
-    choices = 0
-    for _ in range(60):
-        expected = []
+
+    def expected():
+        actions = []
         for b, building in enumerate(run.buildings):
             cars = list(enumerate(run.learned, start=b * run.n_learned))
             infos = {agent: {"deciding": bool(run.deciding[j])} for j, agent in cars}
-            expected.append(earlier.act(building.unwrapped._observations(), infos))
+            actions.append(earlier.act(building.unwrapped._observations(), infos))
+        return actions
+
+    assert choices_following_the_guide(run, 60, expected) > 5
+
+
+def choices_following_the_guide(run, steps: int, expected) -> int:
+    """Play ``steps`` vector steps of ``run`` with every deciding car exploring and
+    following its guide; each car's action must be allowed by the learner's mask and be
+    ``expected()[building copy][car]`` (taken before the step). Returns how many of those
+    decisions had a choice."""
+    choices = 0
+    for _ in range(steps):
+        wanted = expected()
         actions = run.act(eps=1.0)
         for j in np.flatnonzero(run.deciding):
             b, car = divmod(j, run.n_learned)
-            assert run.mask[j][actions[j]] and actions[j] == expected[b][run.learned[car]]
+            assert run.mask[j][actions[j]] and actions[j] == wanted[b][run.learned[car]]
             choices += int(run.mask[j].sum() > 1)
         run.env_step(actions)
-    assert choices > 5
+    return choices
 
 
 def test_a_lookahead_guide_chooses_within_the_learners_masks():
@@ -797,13 +810,8 @@ def test_a_lookahead_guide_chooses_within_the_learners_masks():
     hp = DQNConfig(num_envs=2, hidden=(8,), buffer_size=10, guide_share=1.0, lookahead_s=60.0)
     run = Run(cfg, hp)
     assert all(isinstance(guide, LookaheadGuide) for guide in run.guides)
-    choices = 0
-    for _ in range(30):
-        expected = [guide.act(*run.guide_view(b)) for b, guide in enumerate(run.guides)]
-        actions = run.act(eps=1.0)
-        for j in np.flatnonzero(run.deciding):
-            b, car = divmod(j, cfg.n_cars)
-            assert run.mask[j][actions[j]] and actions[j] == expected[b][run.learned[car]]
-            choices += int(run.mask[j].sum() > 1)
-        run.env_step(actions)
-    assert choices > 20
+
+    def expected():
+        return [guide.act(*run.guide_view(b)) for b, guide in enumerate(run.guides)]
+
+    assert choices_following_the_guide(run, 30, expected) > 20
