@@ -25,8 +25,8 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
     """Refuse a learned policy (``payload``: its training ``config`` as data, ``algo``,
     ``observation``, ``layout``, for an RLlib run each agent's ``modules``, and for a DQN
     dispatcher the heuristic ``cars`` it was trained beside) trained
-    for another building size, hall calls, hall sensing, action mask or observation
-    layout, or a building it cannot play alone (one that waits for a ``dispatcher``
+    for another building size, hall calls, hall sensing, action mask, observation
+    encoding or layout, or a building it cannot play alone (one that waits for a ``dispatcher``
     agent, unless the policy has a module for it); a dispatcher, for a building without
     that agent, or with another number of cars or dispatcher observation."""
     dispatcher_only = bool(payload.get("cars"))  # a DQN dispatcher beside heuristic cars
@@ -59,6 +59,9 @@ def check_fits(payload: dict[str, Any], config: Config, where: str) -> None:
             raise fail(where, what, theirs)
     elif payload["algo"] == "independent" and trained.n_cars != config.n_cars:
         raise fail(where, f"one network per car for {trained.n_cars} cars", config.n_cars)
+    if payload["observation"] != config.observation:
+        what = f"trained on the {payload['observation']} observation, this env has"
+        raise fail(where, f"{what} {config.observation}", config.observation)
     layout = OBSERVATIONS[payload["observation"]](config).layout
     if list(layout) != list(payload["layout"]):
         raise fail(

@@ -121,9 +121,10 @@ def shipped_models() -> dict[str, Path]:
     return {p.stem: p for p in sorted(SHIPPED_MODELS.glob("*.pt"))}
 
 
-def checkpoint_path(name: str) -> Path:
+def checkpoint_path(name: str, field: str = "policy") -> Path:
     """The checkpoint behind ``dqn:PATH`` (a ``model.pt`` or a run folder) or ``dqn:NAME``
-    (a shipped model); a path that exists wins over a shipped name."""
+    (a shipped model); a path that exists wins over a shipped name. An error names
+    ``field``."""
     target = name.removeprefix("dqn:")
     path = Path(target)
     if path.is_file() or (path / "model.pt").is_file():
@@ -132,7 +133,7 @@ def checkpoint_path(name: str) -> Path:
     if target in shipped:
         return shipped[target]
     raise ConfigError(
-        f"policy: no DQN checkpoint at {target!r} and no shipped model of that name "
+        f"{field}: no DQN checkpoint at {target!r} and no shipped model of that name "
         f"(shipped: {', '.join(shipped) or 'none'}) (got {name!r})"
     )
 

@@ -344,7 +344,7 @@ def test_a_compact_model_plays_its_weights_rounded_to_half_precision(tmp_path):
     the input scaling as it was; loaded, its networks are the run's with each weight
     rounded to the nearest float16."""
     import egcs
-    from baselines.dqn.checkpoint import compact, load_model, save_atomic
+    from baselines.dqn.checkpoint import compact, halved, load_model, save_atomic
     from baselines.dqn.policy import DQNPolicy
     from baselines.policy import config_for
     from egcs.config import parse_assignment
@@ -354,10 +354,10 @@ def test_a_compact_model_plays_its_weights_rounded_to_half_precision(tmp_path):
     full = load_model(run)
     save_atomic(compact(full), out)
     assert out.stat().st_size < 0.6 * (run / "model.pt").stat().st_size
-    (state,), (halved,) = full["networks"], load_model(out)["networks"]
-    assert halved.keys() == state.keys()
-    for key, value in halved.items():
-        if key.endswith(("weight", "bias")):
+    (state,), (halved_state,) = full["networks"], load_model(out)["networks"]
+    assert halved_state.keys() == state.keys()
+    for key, value in halved_state.items():
+        if halved(key):
             assert value.dtype == torch.float16 and torch.equal(value, state[key].half())
         else:  # low, span
             assert value.dtype == torch.float32 and torch.equal(value, state[key])
@@ -366,6 +366,7 @@ def test_a_compact_model_plays_its_weights_rounded_to_half_precision(tmp_path):
     (q_full,), (q_half,) = (DQNPolicy.load(path, env).networks for path in (run, out))
     assert all(p.dtype == torch.float32 for p in q_half.parameters())
     space = env.observation_space(env.possible_agents[0])["observation"]
+    space.seed(0)
     x = torch.as_tensor(np.stack([space.sample() for _ in range(5)]))
     assert torch.allclose(q_half(x), q_full(x), rtol=1e-2, atol=1e-3)
     assert not torch.equal(q_half(x), q_full(x))  # rounded, not the same weights
@@ -416,15 +417,27 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
         ("eval_every=0", "--hp eval_every: must be in [1, inf) (got 0)"),
         ("num_envs=0", "--hp num_envs: must be in [1, inf) (got 0)"),
         ("eval_seeds=[]", "--hp eval_seeds: must name at least one held-out day (got [])"),
-        ("guide=etaa", "policy: unknown policy, expected one of random, naive, collective, eta,"),
-        ("guide=dqn:office_4car", "dqn:office_4car: observation layout differs from the one"),
+        (
+            "guide=etaa",
+            "--hp guide: must be one of random, naive, collective, eta, dqn:NAME, "
+            "dqn:PATH (got 'etaa')",
+        ),
+        (
+            "guide=rllib:x",
+            "--hp guide: must be one of random, naive, collective, eta, dqn:NAME, "
+            "dqn:PATH (got 'rllib:x')",
+        ),
+        (
+            "guide=dqn:office_4car",
+            "--hp guide dqn:office_4car: trained on the group_lean "
+            "observation, this env has group (got 'group')",
+        ),
     ],
 )
 def test_bad_hyperparameters_are_one_line(tmp_path, capsys, hp, message):
     out = tmp_path / "x"
     assert main(["train", *SMALL, "--out", str(out), "--hp", hp]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith(f"error: {message}") and err.count("\n") == 1
+    assert capsys.readouterr().err == f"error: {message}\n"
     assert not out.exists()
 
 
@@ -780,6 +793,8 @@ def test_a_learned_guide_plays_an_earlier_runs_policy_on_the_cars_observations(t
         return actions
 
     assert choices_following_the_guide(run, 60, expected) > 5
+    with pytest.raises(egcs.ConfigError, match=r"^--hp guide: a learned dispatcher \(--hp cars\)"):
+        hp.replace({"cars": "eta", "guide": f"dqn:{first}"}).check()
 
 
 def choices_following_the_guide(run, steps: int, expected) -> int:

@@ -101,13 +101,19 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     return {**payloads[0], "members": members, "networks": networks, "versions": versions()}
 
 
+def halved(key: str) -> bool:
+    """Whether :func:`compact` stores a network's ``key`` in half precision: its weights
+    and biases, not its input scaling (``low``, ``span``)."""
+    return key.endswith(("weight", "bias"))
+
+
 def compact(payload: dict[str, Any]) -> dict[str, Any]:
     """``payload`` as the package ships it: its networks' weights and biases in half
     precision (float16, half the bytes; ``load_state_dict`` reads them into float32
-    networks), the input scaling (``low``, ``span``) as it was."""
+    networks), the input scaling as it was."""
 
     def half(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return {k: v.half() if k.endswith(("weight", "bias")) else v for k, v in state.items()}
+        return {k: v.half() if halved(k) else v for k, v in state.items()}
 
     return {**payload, "networks": [half(state) for state in payload["networks"]]}
 

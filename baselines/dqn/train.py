@@ -47,11 +47,13 @@ from baselines.dqn.replay import ReplayBuffer
 from baselines.dqn.smdp import TransitionBuilder
 from baselines.fit import check_agents
 from baselines.policy import (
+    FACTORIES,
     HELD_OUT_SEEDS,
     REFERENCE_POLICIES,
     TRAIN_SEED_BASE,
     EtdDispatcher,
     Policy,
+    checkpoint_path,
     make_policy,
     play_days,
 )
@@ -240,6 +242,12 @@ class DQNConfig:
                 "needs --hp idle_only_when_quiet=true",
                 self.park_when_covered,
             )
+        learned_guide = self.guide.startswith("dqn:")
+        if self.guide and not learned_guide and self.guide not in FACTORIES:
+            names = ", ".join([*FACTORIES, "dqn:NAME", "dqn:PATH"])
+            raise fail("--hp guide", f"must be one of {names}", self.guide)
+        if learned_guide and self.cars:
+            raise fail("--hp guide", "a learned dispatcher (--hp cars) explores by etd", self.guide)
         if self.lookahead_s and (self.cars or self.guide not in REFERENCE_POLICIES):
             heuristics = ", ".join(REFERENCE_POLICIES)
             raise fail(
@@ -394,6 +402,9 @@ class Run:
             return EtdDispatcher(env)
         if hp.lookahead_s:
             return LookaheadGuide(env, hp.guide, hp.lookahead_s, hp.foresight, hp.seed)
+        if hp.guide.startswith("dqn:"):  # it must fit the learner's env and encoding
+            path = checkpoint_path(hp.guide, "--hp guide")
+            return DQNPolicy.load(path, env, f"--hp guide {hp.guide}")
         return make_policy(hp.guide, env, hp.seed)
 
     # --- acting --------------------------------------------------------------------
