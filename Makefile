@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 test: install
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -n 2
 	$(MAKE) --no-print-directory wheel-check
 	$(MAKE) --no-print-directory test-compiled
@@ -98,6 +99,7 @@ models: install
 
 lint: install
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 clean:
 	rm -rf $(VENV) $(VENV_RAY) $(VENV_COMPILED) .pytest_cache .ruff_cache .hypothesis
