@@ -416,13 +416,14 @@ class Run:
         return self.parking(obs, env_masks)
 
     def guide_view(self, b: int) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, bool]]]:
-        """What building copy ``b``'s guide is shown, as observations and infos: a learned
-        guide (``dqn:NAME``) every car's observation, env mask and ``deciding``, which it
-        decides from; a looking-ahead one the learner's masks of its deciding cars, to
-        choose within; a heuristic nothing (it acts on the building, and a choice it makes
-        outside the learner's masks is replaced by a uniform legal one)."""
+        """What building copy ``b``'s guide is shown, as observations and infos: one that
+        ``needs_observations`` (a learned one, ``dqn:NAME``) every car's observation, env
+        mask and ``deciding``, as the env gives them; a looking-ahead one the learner's
+        masks of its deciding cars, to choose within; a heuristic nothing (it acts on the
+        building, and a choice it makes outside the learner's masks is replaced by a
+        uniform legal one)."""
         cars = list(enumerate(self.learned, start=b * self.n_learned))
-        if self.hp.guide.startswith("dqn:"):
+        if getattr(self.guides[b], "needs_observations", True):
             x, masks = self.obs["observation"], self.obs["action_mask"]
             views = {agent: {"observation": x[j], "action_mask": masks[j]} for j, agent in cars}
             return views, {agent: {"deciding": bool(self.deciding[j])} for j, agent in cars}
