@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 
 import pytest
@@ -43,7 +44,10 @@ def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, algo, t
     assert main([*evaluate, "--seeds", "900:903", "--json"]) == 0
     results = json.loads(capsys.readouterr().out)
     learned = results["policies"][f"rllib:{out}"]["mean"]["mean_total_s"]
-    assert learned == float(log[0]["eval_mean_total_s"])
+    logged = float(log[0]["eval_mean_total_s"])
+    # a barely trained car may deliver no one on some day: the metric is then undefined,
+    # NaN in log.csv and null in JSON
+    assert learned == logged or (learned is None and math.isnan(logged))
     simulate = ["simulate", "--config", config, *sets, "--policy", f"rllib:{out}", "--json"]
     assert main([*simulate, "--seed", "900"]) == 0
     day, first = json.loads(capsys.readouterr().out), results["policies"][f"rllib:{out}"]
