@@ -330,6 +330,14 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     assert capsys.readouterr().err == (
         "error: ensemble: its runs must differ only in their seed (got gamma 0.99 and 0.98)\n"
     )
+    c = tmp_path / "c"
+    assert train(c, "shared", 200, "--hp", "seed=2", "--set", "env.reward=waiting") == 0
+    capsys.readouterr()
+    assert main(["ensemble", str(a), str(c), "--out", out]) == 2
+    assert capsys.readouterr().err == (
+        "error: ensemble: its runs must differ only in their seed "
+        "(got config.env.reward 'system' and 'waiting')\n"
+    )
     assert main(["ensemble", str(a), "--out", out]) == 2
     assert capsys.readouterr().err == "error: ensemble: needs two runs or more (got 1)\n"
     nowhere = str(tmp_path / "no" / "e.pt")

@@ -67,6 +67,18 @@ def load_model(path: str | Path) -> dict[str, Any]:
 SETTINGS = ("algo", "cars", "config", "observation", "layout")
 
 
+def flat(settings: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``settings`` with its nested dicts spread into dotted keys (``config.env.reward``),
+    so that a difference is named by the one field that differs."""
+    out: dict[str, Any] = {}
+    for key, value in settings.items():
+        if isinstance(value, dict):
+            out.update(flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     """One ``model.pt`` payload of several runs trained alike but for their seeds: its
     networks are theirs, run after run, played as the mean of their Q-values; its
@@ -81,7 +93,7 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
         }
         shared = {k: payload[k] for k in SETTINGS if k in payload}
         shared["config"] = load_config(payload["config"]).to_dict()  # older: defaults filled in
-        return {**shared, **hp, "seed": None}
+        return {**flat(shared), **hp, "seed": None}
 
     first = settings(payloads[0])
     for other in map(settings, payloads[1:]):
