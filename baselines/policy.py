@@ -32,6 +32,11 @@ class Policy(Protocol):
     def act(self, obs: Observations, infos: Infos) -> dict[str, int]: ...
 
 
+def needs_observations(policy: Any) -> bool:
+    """Whether ``policy`` decides from observations (a policy that does not say so does)."""
+    return getattr(policy, "needs_observations", True)
+
+
 class RandomPolicy:
     """Uniform over the actions each car's mask allows (IDLE alone for a busy car)."""
 
@@ -227,7 +232,7 @@ def run_episode(
     ``seed`` draws the day (and reseeds the policy); ``options`` is passed to ``reset``
     (e.g. ``{"passengers": "day.csv"}``); ``on_step(env)`` is called after every step.
     """
-    fast = env is env.unwrapped and not getattr(policy, "needs_observations", True)
+    fast = env is env.unwrapped and not needs_observations(policy)
     if fast and on_step is None:
         policy.reset(seed)
         return env.unwrapped.dispatch(policy.act, seed, options)

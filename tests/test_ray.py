@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 
 import pytest
@@ -14,6 +13,7 @@ import pytest
 from baselines.evaluate import parse_seeds
 from egcs.cli import main
 from egcs.config import ConfigError
+from egcs.metrics import json_safe
 
 ray = pytest.importorskip("ray") if not os.environ.get("EGCS_RAY_TESTS") else __import__("ray")
 
@@ -44,10 +44,9 @@ def test_two_rllib_iterations_then_evaluate_the_checkpoint(config, sets, algo, t
     assert main([*evaluate, "--seeds", "900:903", "--json"]) == 0
     results = json.loads(capsys.readouterr().out)
     learned = results["policies"][f"rllib:{out}"]["mean"]["mean_total_s"]
-    logged = float(log[0]["eval_mean_total_s"])
-    # a barely trained car may deliver no one on some day: the metric is then undefined,
-    # NaN in log.csv and null in JSON
-    assert learned == logged or (learned is None and math.isnan(logged))
+    # as the JSON writes it: a barely trained car may deliver no one on some day, and the
+    # metric is then undefined, NaN in log.csv and null in JSON
+    assert learned == json_safe(float(log[0]["eval_mean_total_s"]))
     simulate = ["simulate", "--config", config, *sets, "--policy", f"rllib:{out}", "--json"]
     assert main([*simulate, "--seed", "900"]) == 0
     day, first = json.loads(capsys.readouterr().out), results["policies"][f"rllib:{out}"]

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policy import Infos, Observations, Policy, make_policy
+from baselines.policy import Infos, Observations, Policy, make_policy, needs_observations
 from egcs.config import fail
 from egcs.episode import Episode
 from egcs.sim import BuildingView, Simulator
@@ -70,7 +70,7 @@ class LookaheadGuide:
     ) -> None:
         self.env = env.unwrapped
         self.base: Policy = make_policy(base, env, seed)
-        if getattr(self.base, "needs_observations", True):
+        if needs_observations(self.base):
             raise fail("LookaheadGuide base", "must be a heuristic that reads the building", base)
         if futures < 0:
             raise fail("LookaheadGuide futures", "must be 0 (none) or more", futures)

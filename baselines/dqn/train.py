@@ -55,6 +55,7 @@ from baselines.policy import (
     Policy,
     checkpoint_path,
     make_policy,
+    needs_observations,
     play_days,
 )
 from egcs.config import Config, fail, show_value
@@ -423,7 +424,7 @@ class Run:
         building, and a choice it makes outside the learner's masks is replaced by a
         uniform legal one)."""
         cars = list(enumerate(self.learned, start=b * self.n_learned))
-        if getattr(self.guides[b], "needs_observations", True):
+        if needs_observations(self.guides[b]):
             x, masks = self.obs["observation"], self.obs["action_mask"]
             views = {agent: {"observation": x[j], "action_mask": masks[j]} for j, agent in cars}
             return views, {agent: {"deciding": bool(self.deciding[j])} for j, agent in cars}
