@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -401,13 +402,30 @@ def apply_overrides(data: dict[str, Any], overrides: Mapping[str, Any]) -> None:
         data[section][key] = value
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading ``5e-5`` and ``1e3`` as the numbers YAML 1.2 and
+    every user mean (YAML 1.1, which PyYAML follows, wants a dot: ``5.0e-5``)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """``text`` as YAML, with exponents read as numbers (:class:`_Loader`)."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+
+
 def parse_assignment(text: str, where: str = "--set") -> tuple[str, Any]:
     """Parse a CLI ``--set key=value``; the value is read as YAML (``4``, ``null``, ``[1,2]``)."""
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise fail(where, "must look like key=value", text)
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = load_yaml(raw) if raw.strip() else None
     except yaml.YAMLError:
         value = raw
     return key.strip(), value
@@ -424,7 +442,7 @@ def _read_yaml(path: Path) -> Any:
     except OSError as exc:
         raise fail("config", f"cannot read file: {exc.strerror}", str(path)) from None
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" at line {mark.line + 1}" if mark else ""

@@ -6,7 +6,14 @@ import pytest
 import yaml
 
 import egcs
-from egcs.config import Config, ConfigError, bundled_configs, config_from_dict, load_config
+from egcs.config import (
+    Config,
+    ConfigError,
+    bundled_configs,
+    config_from_dict,
+    load_config,
+    parse_assignment,
+)
 
 
 def test_paper_yaml_is_exactly_the_defaults():
@@ -60,6 +67,18 @@ def test_yaml_path_and_mapping(tmp_path):
     assert cfg.name == "tower" and cfg.building.floors == 20 and cfg.start_floors == (1,) * 6
     assert load_config({"building": {"floors": 3}}).building.floors == 3
     assert load_config(cfg) is cfg
+
+
+def test_exponents_without_a_dot_are_numbers(tmp_path):
+    """YAML 1.1 reads ``5e-5`` as a string; a config file and ``--set``/``--hp`` read it
+    as the number everyone means, and leave strings that only look alike alone."""
+    path = tmp_path / "scaled.yaml"
+    path.write_text("env:\n  reward_scale: 1e-3\n")
+    assert load_config(path).env.reward_scale == 0.001
+    assert parse_assignment("learning_rate=5e-5") == ("learning_rate", 5e-05)
+    assert parse_assignment("x=[1E+2, -.5e1]") == ("x", [100.0, -5.0])
+    assert parse_assignment("guide=e5") == ("guide", "e5")
+    assert parse_assignment("guide=.e5") == ("guide", ".e5")
 
 
 @pytest.mark.parametrize(
