@@ -4,6 +4,7 @@ and `egcs train` smoke runs (checkpoint, evaluate, resume, refusal of bad checkp
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import re
 import shutil
@@ -15,7 +16,8 @@ import pytest
 import torch
 
 from baselines.dqn.network import QNetwork, td_targets, td_update
-from baselines.dqn.smdp import TransitionBuilder
+from baselines.dqn.replay import PRIORITY_FLOOR, ReplayBuffer
+from baselines.dqn.smdp import Transition, TransitionBuilder
 from baselines.dqn.train import PARTS
 from egcs.cli import main
 
@@ -82,6 +84,45 @@ def test_one_gradient_step_moves_q_toward_the_target():
     with torch.no_grad():
         after = float(online(b["obs"])[0, 1])
     assert before < after < y
+
+
+def stored(reward: float) -> Transition:
+    """A one-second transition, told apart by its reward."""
+    mask = np.ones(5, dtype=bool)
+    obs = np.zeros(1)
+    return Transition(0, obs, mask, 0, False, reward, 1.0, 0.9, obs, mask)
+
+
+def filled_buffer(n: int, alpha: float) -> ReplayBuffer:
+    """A buffer of capacity 4 given transitions of rewards 0..n-1."""
+    buf = ReplayBuffer(4, 1, 5, alpha)
+    for i in range(n):
+        buf.add(stored(i))
+    return buf
+
+
+def test_prioritized_replay_draws_by_priority_with_importance_weights():
+    buf = filled_buffer(2, alpha=1.0)
+    rng = np.random.default_rng(0)
+    assert buf.sample(2, rng)["weight"].tolist() == [1.0, 1.0]  # new ones: the top priority
+    buf.drawn = np.array([0, 1])
+    buf.prioritize(np.array([1.0, 3.0]) - PRIORITY_FLOOR)  # priorities 1 and 3: P = 1/4, 3/4
+    drawn = buf.sample(4, rng, beta=1.0)  # one draw from each quarter of the total
+    assert drawn["reward"].tolist() == [0.0, 1.0, 1.0, 1.0]
+    assert drawn["weight"] == pytest.approx([1.0, 1 / 3, 1 / 3, 1 / 3])  # (P / P_min)^-β
+    assert buf.sample(4, rng, beta=0.5)["weight"] == pytest.approx([1.0, *[3**-0.5] * 3])
+    buf.add(stored(2))
+    assert buf.priority[:3].tolist() == pytest.approx([1.0, 3.0, 3.0])  # the largest so far
+    assert not filled_buffer(2, alpha=0.0).sample(3, rng).keys() & {"weight"}  # uniform
+
+
+def test_a_priority_goes_only_to_the_transition_that_was_drawn():
+    buf = filled_buffer(4, alpha=0.5)
+    buf.drawn = np.array([1, 2])  # drawn, then row 1 is written over by transition 5
+    buf.add(stored(4))
+    buf.add(stored(5))
+    buf.prioritize(-(np.array([16.0, 4.0]) - PRIORITY_FLOOR))  # |TD error|
+    assert buf.priority.tolist() == pytest.approx([1.0, 1.0, 2.0, 1.0])  # row 2 only: 4^0.5
 
 
 def test_transition_builder_on_a_scripted_episode():
@@ -245,8 +286,8 @@ def same_tensors(a, b):
     return len(a) == len(b) and all(map(torch.equal, a, b))
 
 
-@pytest.mark.parametrize("algo", ["shared", "independent"])
-def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(algo):
+@pytest.mark.parametrize("algo, alpha", [("shared", 0.0), ("independent", 0.0), ("shared", 0.6)])
+def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(algo, alpha):
     import egcs
     from baselines.dqn.train import DQNConfig, Run
 
@@ -255,6 +296,7 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
     hp = DQNConfig(
         algo=algo, num_envs=2, hidden=(16,), batch_size=16, learning_starts=32, eval_seeds=(1, 2, 3)
     )
+    hp = dataclasses.replace(hp, priority_alpha=alpha)
     threads = torch.get_num_threads()
     torch.set_num_threads(hp.torch_threads)  # as the child's
     runs = [Run(cfg, hp), Run(cfg, hp)]  # with hp.overlap: the same order of work
@@ -270,6 +312,9 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
             assert same_tensors(together, apart)
             acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
             assert same_tensors(*acting)  # the cars act on the same weights
+            priorities = [run.buffers[0].priority for run in runs]
+            assert np.array_equal(*priorities)  # the child's TD errors came back
+            assert len(np.unique(priorities[0])) > (2 if alpha else -1)
             played = []  # the days the child plays while the trainer plays the first
             start_playing = runs[0].remote.start_playing
             runs[0].remote.start_playing = lambda c, m, seeds: (

@@ -20,6 +20,7 @@ import types
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+import numpy as np
 import torch
 import torch.multiprocessing as mp
 
@@ -28,6 +29,9 @@ from egcs.config import Config, ConfigError, fail
 
 #: A batch of transitions, as ``ReplayBuffer.sample`` keys them, as tensors.
 Batch = dict[str, torch.Tensor]
+#: What a gradient step gives back: the last network's loss and mean Q of the taken
+#: actions, and each network's absolute TD errors on its batch (``Learner.update``).
+Update = tuple[float, float, dict[int, np.ndarray]]
 
 
 class Learner:
@@ -53,24 +57,26 @@ class Learner:
         self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
         self.pending: tuple[dict[int, Batch], float] | None = None
 
-    def update(self, batches: dict[int, Batch], margin_weight: float) -> tuple[float, float]:
+    def update(self, batches: dict[int, Batch], margin_weight: float) -> Update:
         """One gradient step of network ``k`` on ``batches[k]`` for each key; returns the
-        last one's (loss, mean Q of the taken actions)."""
-        result = (float("nan"), float("nan"))
+        last one's loss and mean Q of the taken actions, and each batch's absolute TD
+        errors by ``k``."""
+        loss = mean_q = float("nan")
+        td_errors = {}
         for k, batch in batches.items():
             q, target = self.q[k], self.q_target[k]
-            result = td_update(
+            loss, mean_q, td_errors[k] = td_update(
                 q, target, self.optimizers[k], batch, self.max_grad_norm, self.margin, margin_weight
             )
             soft_update(target, q, self.tau)
-        return result
+        return loss, mean_q, td_errors
 
     def start(self, batches: dict[int, Batch], margin_weight: float) -> None:
         """Take the batches of one gradient step (done by ``finish``)."""
         self.pending = (batches, margin_weight)
 
-    def finish(self) -> tuple[float, float] | None:
-        """Do the started gradient step; its (loss, mean Q), or None if none was started."""
+    def finish(self) -> Update | None:
+        """Do the started gradient step; its ``Update``, or None if none was started."""
         if self.pending is None:
             return None
         batches, margin_weight = self.pending
@@ -136,8 +142,8 @@ class LearnerProcess:
         self.send("update", list(batches), margin_weight)
         self.started = True
 
-    def finish(self) -> tuple[float, float] | None:
-        """Wait for the started gradient step; its (loss, mean Q), or None if none was
+    def finish(self) -> Update | None:
+        """Wait for the started gradient step; its ``Update``, or None if none was
         started. ``actors`` then hold the new weights."""
         if not self.started:
             return None

@@ -90,20 +90,27 @@ def td_update(
     max_grad_norm: float,
     margin: float = 0.0,
     margin_weight: float = 0.0,
-) -> tuple[float, float]:
-    """One gradient step of the Huber TD loss, plus ``margin_weight`` × :func:`margin_loss`
-    if asked; returns (loss, mean Q of the taken actions)."""
+) -> tuple[float, float, np.ndarray]:
+    """One gradient step of the Huber TD loss (each row's weighted by ``batch["weight"]``
+    if the batch has one, prioritized replay's importance weights), plus ``margin_weight``
+    × :func:`margin_loss` if asked; returns (loss, mean Q of the taken actions, each row's
+    absolute TD error before the step)."""
     target = td_targets(q, q_target, batch)
     q_all = q(batch["obs"])
     q_taken = q_all.gather(1, batch["action"][:, None]).squeeze(1)
-    loss = nn.functional.smooth_l1_loss(q_taken, target)
+    if "weight" in batch:
+        rows = nn.functional.smooth_l1_loss(q_taken, target, reduction="none")
+        loss = (batch["weight"] * rows).mean()
+    else:
+        loss = nn.functional.smooth_l1_loss(q_taken, target)
     if margin_weight:
         loss = loss + margin_weight * margin_loss(q_all, batch, margin)
     optimizer.zero_grad()
     loss.backward()
     nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm)
     optimizer.step()
-    return float(loss.detach()), float(q_taken.detach().mean())
+    td_error = (q_taken.detach() - target).abs().numpy()
+    return float(loss.detach()), float(q_taken.detach().mean()), td_error
 
 
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:

@@ -1,4 +1,5 @@
-"""A uniform replay buffer of SMDP transitions (numpy ring buffer)."""
+"""A replay buffer of SMDP transitions (numpy ring buffer), drawn uniformly or, with
+``alpha`` > 0, by priority (Schaul et al. 2016, proportional variant)."""
 
 from __future__ import annotations
 
@@ -6,11 +7,19 @@ import numpy as np
 
 from baselines.dqn.smdp import Transition
 
+#: Added to every absolute TD error, so that no transition's priority is ever zero.
+PRIORITY_FLOOR = 1e-6
+
 
 class ReplayBuffer:
-    """``capacity`` transitions of ``obs_size`` float32 observations and their masks."""
+    """``capacity`` transitions of ``obs_size`` float32 observations and their masks.
 
-    def __init__(self, capacity: int, obs_size: int, n_actions: int) -> None:
+    With ``alpha`` > 0 a transition is drawn with chance proportional to its priority
+    ``(|TD error| + PRIORITY_FLOOR) ** alpha`` (``prioritize`` sets them after each
+    gradient step; a new transition gets the largest so far), and a batch carries each
+    row's importance weight ``(size · P) ** -beta``, over the largest in the buffer."""
+
+    def __init__(self, capacity: int, obs_size: int, n_actions: int, alpha: float = 0.0) -> None:
         self.capacity = capacity
         self.obs = np.zeros((capacity, obs_size), dtype=np.float32)
         self.mask = np.zeros((capacity, n_actions), dtype=bool)
@@ -22,6 +31,12 @@ class ReplayBuffer:
         self.discount = np.zeros(capacity, dtype=np.float32)
         self.size = 0
         self.cursor = 0
+        self.alpha = alpha
+        self.priority = np.zeros(capacity if alpha else 0)
+        self.max_priority = 1.0
+        self.added = 0  # transitions added so far
+        self.written = np.zeros(capacity if alpha else 0, dtype=np.int64)  # `added` then
+        self.drawn = np.zeros(0, dtype=np.int64)  # the last batch, by `added` at its writes
 
     def add(self, t: Transition) -> None:
         i = self.cursor
@@ -33,14 +48,42 @@ class ReplayBuffer:
         )
         self.reward[i], self.discount[i] = t.reward, t.discount
         self.next_obs[i], self.next_mask[i] = t.next_obs, t.next_mask
+        if self.alpha:
+            self.priority[i] = self.max_priority
+            self.written[i] = self.added
+        self.added += 1
         self.cursor = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """``batch_size`` stored transitions drawn uniformly with replacement."""
-        return self.rows(rng.integers(0, self.size, batch_size))
+    def sample(
+        self, batch_size: int, rng: np.random.Generator, beta: float = 1.0
+    ) -> dict[str, np.ndarray]:
+        """``batch_size`` stored transitions drawn with replacement: uniformly, or by
+        priority, one from each of ``batch_size`` equal slices of the total priority, with
+        their importance ``weight`` at ``beta`` (``prioritize`` then takes their errors)."""
+        if not self.alpha:
+            return self.rows(rng.integers(0, self.size, batch_size))
+        priority = self.priority[: self.size]
+        cdf = np.cumsum(priority)
+        points = (np.arange(batch_size) + rng.random(batch_size)) * (cdf[-1] / batch_size)
+        idx = np.minimum(np.searchsorted(cdf, points, side="right"), self.size - 1)
+        self.drawn = self.written[idx]
+        weight = (priority[idx] / priority.min()) ** -beta  # (size·P)^-β over its largest
+        return {**self.rows(idx), "weight": weight.astype(np.float32)}
+
+    def prioritize(self, td_error: np.ndarray) -> None:
+        """Set the priorities of the last batch drawn from its absolute TD errors (a row
+        written over since it was drawn keeps its new transition's)."""
+        row = self.drawn % self.capacity
+        kept = self.written[row] == self.drawn
+        priority = (np.abs(td_error[kept]) + PRIORITY_FLOOR) ** self.alpha
+        self.priority[row[kept]] = priority
+        self.max_priority = max(self.max_priority, float(priority.max(initial=0.0)))
 
     def rows(self, idx: np.ndarray) -> dict[str, np.ndarray]:
         """The transitions in rows ``idx``, by field."""
         keys = ("obs", "mask", "action", "guided", "reward", "discount", "next_obs", "next_mask")
-        return {key: getattr(self, key)[idx] for key in keys}
+        batch = {key: getattr(self, key)[idx] for key in keys}
+        if self.alpha:
+            batch["weight"] = np.ones(len(idx), dtype=np.float32)
+        return batch

@@ -84,6 +84,8 @@ RANGES = {
     "learning_rate": (0.0, INF, (False, False)),
     "buffer_size": (1, INF, (True, False)),
     "batch_size": (1, INF, (True, False)),
+    "priority_alpha": (0.0, INF, (True, False)),
+    "priority_beta": (0.0, 1.0, (True, True)),
     "learning_starts": (0, INF, (True, False)),
     "train_every": (1, INF, (True, False)),
     "tau": (0.0, 1.0, (False, True)),
@@ -133,6 +135,12 @@ class DQNConfig:
     """Adam step size."""
     buffer_size: int = 100_000
     """Replay capacity in transitions (per network)."""
+    priority_alpha: float = 0.0
+    """Prioritized replay's exponent (Schaul et al. 2016): transitions are drawn with
+    chance proportional to ``|TD error| ** priority_alpha`` (0: uniformly)."""
+    priority_beta: float = 0.4
+    """Importance-weight exponent of prioritized replay at the first step, rising
+    linearly to 1 at the last (``steps``)."""
     batch_size: int = 256
     """Transitions per gradient step."""
     learning_starts: int = 2_000
@@ -365,7 +373,10 @@ class Run:
         layout = self.buildings[0].observe.layout
         self.parking = QuietParking.of(dataclasses.asdict(hp), layout, config.building.floors)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
-        self.buffers = [ReplayBuffer(hp.buffer_size, space.shape[0], n_actions) for _ in networks]
+        self.buffers = [
+            ReplayBuffer(hp.buffer_size, space.shape[0], n_actions, hp.priority_alpha)
+            for _ in networks
+        ]
         self.builder = TransitionBuilder(self.vec.num_envs, hp.gamma, hp.n_step)
         self.returns = np.zeros(hp.num_envs)  # running team return per building copy
         self.step = 0  # building steps so far
@@ -536,17 +547,22 @@ class Run:
         margin_weight = hp.margin_weight if hp.margin else 0.0
         if hp.margin_decay_steps:
             margin_weight *= max(0.0, 1.0 - self.step / hp.margin_decay_steps)
+        beta = hp.priority_beta + (1.0 - hp.priority_beta) * min(1.0, self.step / hp.steps)
         batches = {}
         for k, buf in enumerate(self.buffers):
             if buf.size >= hp.learning_starts:
-                sample = buf.sample(hp.batch_size, self.rng)
+                sample = buf.sample(hp.batch_size, self.rng, beta)
                 batches[k] = {key: torch.as_tensor(v) for key, v in sample.items()}
         (self.remote or self.learner).start(batches, margin_weight)
 
     def finish_learning(self) -> None:
+        """Collect the started gradient step, and give prioritized buffers its errors."""
         result = (self.remote or self.learner).finish()
         if result is not None:
-            self.last["loss"], self.last["q"] = result
+            self.last["loss"], self.last["q"], td_errors = result
+            if self.hp.priority_alpha:
+                for k, td_error in td_errors.items():
+                    self.buffers[k].prioritize(td_error)
 
     @contextlib.contextmanager
     def learner_process(self) -> Iterator[None]:
