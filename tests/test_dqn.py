@@ -21,6 +21,8 @@ from baselines.dqn.smdp import Transition, TransitionBuilder
 from baselines.dqn.train import PARTS
 from egcs.cli import main
 
+INF = float("inf")
+
 
 def constant_network(values: list[float], obs_size: int = 3) -> QNetwork:
     """A linear Q-network that returns ``values`` whatever the observation."""
@@ -238,6 +240,27 @@ def weights(path):
     return [torch.cat([p.flatten() for p in net.values()]) for net in payload["networks"]]
 
 
+@pytest.mark.parametrize(
+    "weight, delivered, score", [(0.0, 4, 105.0), (0.5, 4, 105.0 + 0.5 * 250.0), (0.5, 3, INF)]
+)
+def test_the_networks_kept_are_scored_by_the_metric_and_the_weighted_worst_waits(
+    weight, delivered, score
+):
+    import egcs
+    from baselines.dqn.train import DQNConfig, Run
+
+    cfg = egcs.load_config("paper", {"traffic.duration_s": 400, "env.end_s": 28200})
+    run = Run(cfg, DQNConfig(num_envs=1, hidden=(8,), eval_worst_weight=weight))
+    days = [  # two held-out days, as play_days gives their metrics
+        {"mean_total_s": 100.0, "max_wait_s": 200.0, "delivered": delivered, "passengers": 4},
+        {"mean_total_s": 110.0, "max_wait_s": 300.0, "delivered": 4, "passengers": 4},
+    ]
+    run.held_out = lambda make, config: days
+    run.reference = {"naive": 1.0}  # the heuristics' days are not played here
+    assert run.evaluate() == score
+    assert (run.last_eval, run.last_worst) == (105.0, 250.0)
+
+
 @pytest.mark.parametrize("algo", ["shared", "independent"])
 def test_train_writes_a_checkpoint_that_evaluate_loads(tmp_path, capsys, algo):
     out = tmp_path / algo
@@ -245,6 +268,7 @@ def test_train_writes_a_checkpoint_that_evaluate_loads(tmp_path, capsys, algo):
     assert {p.name for p in out.iterdir()} >= {"model.pt", "state.pt", "log.csv"}
     with open(out / "log.csv") as f:
         last = list(csv.DictReader(f))[-1]
+    assert float(last["eval_max_wait_s"]) > 0
     parts = [float(last[f"{part}_s"]) for part in PARTS]  # where the loop's time went
     loop_s = float(last["wall_s"]) - float(last["eval_wall_s"])
     assert min(parts) > 0 and sum(parts) <= loop_s + 0.1  # the log rounds to 0.1 s

@@ -101,6 +101,7 @@ RANGES = {
     "margin_weight": (0.0, INF, (True, False)),
     "margin_decay_steps": (0, INF, (True, False)),
     "eval_every": (1, INF, (True, False)),
+    "eval_worst_weight": (0.0, INF, (True, False)),
     "torch_threads": (1, INF, (True, False)),
 }
 
@@ -213,6 +214,10 @@ class DQNConfig:
     """The metric (lower is better, mean over ``eval_seeds``) that picks the networks kept
     in ``model.pt``; a policy that leaves anyone undelivered is never kept over one that
     does not."""
+    eval_worst_weight: float = 0.0
+    """Weight of the worst waits in that choice: a network's score is its ``eval_metric``
+    plus this × the mean over the days of each day's longest wait (``max_wait_s``, logged
+    as ``eval_max_wait_s``), in the metric's units per second (0: the metric alone)."""
     tensorboard: bool = False
     """Also log to TensorBoard (``out/tensorboard``); needs the ``tensorboard`` package."""
     torch_threads: int = 1
@@ -383,6 +388,7 @@ class Run:
         self.episodes = 0
         self.last = {"loss": float("nan"), "q": float("nan"), "return": float("nan")}
         self.last_eval: float = float("nan")
+        self.last_worst: float = float("nan")  # mean longest wait on the held-out days, s
         self.last_delivered: float = float("nan")
         self.best_score = float("inf")
         self.log: list[dict[str, Any]] = []
@@ -592,8 +598,9 @@ class Run:
         return play_days(config, make, seeds[:half]) + self.remote.finish_playing()
 
     def evaluate(self) -> float:
-        """The greedy policy's ``eval_metric`` on the held-out days; a policy that leaves
-        anyone undelivered scores infinity."""
+        """The greedy policy's score on the held-out days: its ``eval_metric``, plus
+        ``eval_worst_weight`` × its mean longest wait; a policy that leaves anyone
+        undelivered scores infinity."""
         metric = self.hp.eval_metric
         if not self.reference:  # on the config as given, as egcs evaluate plays them
             for name in REFERENCE_POLICIES:
@@ -609,10 +616,14 @@ class Run:
         )
         days = self.held_out(greedy, self.config)
         self.last_eval = float(np.mean([m[metric] for m in days]))
+        self.last_worst = float(np.mean([m["max_wait_s"] for m in days]))
         self.last_delivered = float(
             np.mean([m["delivered"] / max(1, m["passengers"]) for m in days])
         )
-        return self.last_eval if self.last_delivered == 1.0 else float("inf")
+        if self.last_delivered < 1.0:
+            return float("inf")
+        weight = self.hp.eval_worst_weight
+        return self.last_eval + weight * self.last_worst if weight else self.last_eval
 
     def model_payload(self) -> dict[str, Any]:
         hp = dataclasses.asdict(self.hp)
@@ -740,6 +751,7 @@ def train(
                         "mean_q": run.last["q"],
                         "last_return": run.last["return"],
                         f"eval_{hp.eval_metric}": run.last_eval,
+                        "eval_max_wait_s": run.last_worst,
                         "eval_delivered": run.last_delivered,
                         "best": score <= run.best_score,
                         "transitions": sum(b.size for b in run.buffers),
