@@ -209,7 +209,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(
         f"trained {run.hp.algo} DQN for {run.step} steps ({run.episodes} episodes, "
         f"{run.wall_s:.0f} s); held-out {run.hp.eval_metric} {run.last_eval:.1f} (best kept "
-        f"{run.best_score:.1f}); checkpoint and learning curve in {args.out}"
+        f"{run.best_score:.1f}{' by score' if run.hp.eval_worst_weight else ''}); "
+        f"checkpoint and learning curve in {args.out}"
     )
     return 0
 

@@ -78,6 +78,8 @@ def test_exponents_without_a_dot_are_numbers(tmp_path):
     assert parse_assignment("learning_rate=5e-5") == ("learning_rate", 5e-05)
     assert parse_assignment("x=[1E+2, -.5e1]") == ("x", [100.0, -5.0])
     assert parse_assignment("guide=e5") == ("guide", "e5")
+    assert parse_assignment("steps=400_000") == ("steps", 400000)  # ints stay ints
+    assert parse_assignment("guide=dqn:runs/1e5") == ("guide", "dqn:runs/1e5")
     assert parse_assignment("guide=.e5") == ("guide", ".e5")
 
 

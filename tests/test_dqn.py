@@ -115,6 +115,9 @@ def test_prioritized_replay_draws_by_priority_with_importance_weights():
     assert buf.sample(4, rng, beta=0.5)["weight"] == pytest.approx([1.0, *[3**-0.5] * 3])
     buf.add(stored(2))
     assert buf.priority[:3].tolist() == pytest.approx([1.0, 3.0, 3.0])  # the largest so far
+    assert buf.sample(7, rng)["reward"].tolist() == [0, 1, 1, 1, 2, 2, 2]  # 1 : 3 : 3
+    buf.prioritize(np.array([2, 5, 5, 5, 4, 4, 4]) - PRIORITY_FLOOR)  # for those drawn
+    assert buf.priority[:3].tolist() == pytest.approx([2.0, 5.0, 4.0])
     assert not filled_buffer(2, alpha=0.0).sample(3, rng).keys() & {"weight"}  # uniform
 
 
@@ -125,6 +128,21 @@ def test_a_priority_goes_only_to_the_transition_that_was_drawn():
     buf.add(stored(5))
     buf.prioritize(-(np.array([16.0, 4.0]) - PRIORITY_FLOOR))  # |TD error|
     assert buf.priority.tolist() == pytest.approx([1.0, 1.0, 2.0, 1.0])  # row 2 only: 4^0.5
+
+
+def test_importance_weights_scale_each_rows_td_loss_and_errors_come_back():
+    """Ones weigh as the plain Huber mean; the errors are |Q - target| before the step."""
+    online = constant_network([1.0, 2.0, 3.0, 4.0, 5.0])
+    target = constant_network([10.0, 20.0, 30.0, 40.0, 50.0])
+    b = batch(0.9, [True, False, True, False, False])
+    y = float(td_targets(online, target, b))  # 1 + 0.9 * 30
+    sgd = torch.optim.SGD(online.parameters(), lr=0.0)  # a step that changes nothing
+    plain = td_update(online, target, sgd, b, max_grad_norm=10.0)
+    ones = td_update(online, target, sgd, {**b, "weight": torch.tensor([1.0])}, 10.0)
+    half = td_update(online, target, sgd, {**b, "weight": torch.tensor([0.5])}, 10.0)
+    assert plain[0] == ones[0] == pytest.approx(y - 2.0 - 0.5)  # Huber, |error| > 1
+    assert half[0] == pytest.approx(0.5 * plain[0])
+    assert plain[2].tolist() == pytest.approx([y - 2.0])
 
 
 def test_transition_builder_on_a_scripted_episode():
@@ -310,7 +328,9 @@ def same_tensors(a, b):
     return len(a) == len(b) and all(map(torch.equal, a, b))
 
 
-@pytest.mark.parametrize("algo, alpha", [("shared", 0.0), ("independent", 0.0), ("shared", 0.6)])
+@pytest.mark.parametrize(
+    "algo, alpha", [("shared", 0.0), ("independent", 0.0), ("shared", 0.6), ("independent", 0.6)]
+)
 def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(algo, alpha):
     import egcs
     from baselines.dqn.train import DQNConfig, Run
@@ -336,9 +356,10 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
             assert same_tensors(together, apart)
             acting = [[p for net in run.networks for p in net.parameters()] for run in runs]
             assert same_tensors(*acting)  # the cars act on the same weights
-            priorities = [run.buffers[0].priority for run in runs]
-            assert np.array_equal(*priorities)  # the child's TD errors came back
-            assert len(np.unique(priorities[0])) > (2 if alpha else -1)
+            if alpha:  # the child's TD errors came back, to every network's buffer
+                for together_buf, apart_buf in zip(*(run.buffers for run in runs), strict=True):
+                    assert np.array_equal(together_buf.priority, apart_buf.priority)
+                    assert len(np.unique(together_buf.priority)) > 2
             played = []  # the days the child plays while the trainer plays the first
             start_playing = runs[0].remote.start_playing
             runs[0].remote.start_playing = lambda c, m, seeds: (
@@ -458,7 +479,7 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     torch.save({**state, "format": "egcs-dqn-state/5"}, older / "state.pt")
     capsys.readouterr()
     assert train(older, "shared", 400, "--resume") == 2
-    assert "--resume: not an egcs-dqn-state/6 training state" in capsys.readouterr().err
+    assert "--resume: not an egcs-dqn-state/7 training state" in capsys.readouterr().err
     assert train(out, "shared", 400, "--resume", "--hp", "overlap=false") == 2
     own = "--hp overlap: --resume continues the run with its own overlap, true (got false)"
     assert capsys.readouterr().err.strip().endswith(own)

@@ -21,7 +21,7 @@ import torch
 from egcs.config import ConfigError, fail, load_config
 
 FORMAT = "egcs-dqn/2"  # model.pt
-STATE_FORMAT = "egcs-dqn-state/6"  # state.pt: the pickled run, whose classes change
+STATE_FORMAT = "egcs-dqn-state/7"  # state.pt: the pickled run, whose classes change
 MODEL, STATE, LOG = "model.pt", "state.pt", "log.csv"
 
 

@@ -81,7 +81,8 @@ class ReplayBuffer:
         self.max_priority = max(self.max_priority, float(priority.max(initial=0.0)))
 
     def rows(self, idx: np.ndarray) -> dict[str, np.ndarray]:
-        """The transitions in rows ``idx``, by field."""
+        """The transitions in rows ``idx``, by field; with priorities, also a ``weight`` of
+        ones (``sample`` sets the real ones), so that every batch has the same fields."""
         keys = ("obs", "mask", "action", "guided", "reward", "discount", "next_obs", "next_mask")
         batch = {key: getattr(self, key)[idx] for key in keys}
         if self.alpha:

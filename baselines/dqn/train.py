@@ -84,8 +84,9 @@ RANGES = {
     "learning_rate": (0.0, INF, (False, False)),
     "buffer_size": (1, INF, (True, False)),
     "batch_size": (1, INF, (True, False)),
-    "priority_alpha": (0.0, INF, (True, False)),
+    "priority_alpha": (0.0, 1.0, (True, True)),
     "priority_beta": (0.0, 1.0, (True, True)),
+    "priority_beta_steps": (1, INF, (True, False)),
     "learning_starts": (0, INF, (True, False)),
     "train_every": (1, INF, (True, False)),
     "tau": (0.0, 1.0, (False, True)),
@@ -141,7 +142,10 @@ class DQNConfig:
     chance proportional to ``|TD error| ** priority_alpha`` (0: uniformly)."""
     priority_beta: float = 0.4
     """Importance-weight exponent of prioritized replay at the first step, rising
-    linearly to 1 at the last (``steps``)."""
+    linearly to 1 over ``priority_beta_steps``."""
+    priority_beta_steps: int = 400_000
+    """Building steps over which ``priority_beta`` rises to 1 (a count of its own, like
+    ``epsilon_decay_steps``, so that ``--resume`` with more ``--steps`` keeps it)."""
     batch_size: int = 256
     """Transitions per gradient step."""
     learning_starts: int = 2_000
@@ -553,7 +557,8 @@ class Run:
         margin_weight = hp.margin_weight if hp.margin else 0.0
         if hp.margin_decay_steps:
             margin_weight *= max(0.0, 1.0 - self.step / hp.margin_decay_steps)
-        beta = hp.priority_beta + (1.0 - hp.priority_beta) * min(1.0, self.step / hp.steps)
+        rise = min(1.0, self.step / hp.priority_beta_steps)
+        beta = hp.priority_beta + (1.0 - hp.priority_beta) * rise
         batches = {}
         for k, buf in enumerate(self.buffers):
             if buf.size >= hp.learning_starts:
