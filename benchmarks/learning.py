@@ -54,7 +54,7 @@ SQUARED = {"reward_scale": 0.001, "eval_metric": "mean_squared_wait_s2"}
 WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
-    "paper": Target("paper", hp={"gamma": 0.995}, seeds=(0, 1, 2, 3, 4)),
+    "paper": Target("paper", hp={"gamma": 0.995, "priority_alpha": 0.6}, seeds=(0, 1, 2, 3, 4)),
     "office_4car": Target("office_4car", training=WAITING, steps=800_000, seeds=(0, 1, 2)),
     "office_4car_buttons": Target("office_4car", BUTTONS, WAITING, steps=800_000),
     "crites_barto": Target("crites_barto", hp=SQUARED),
