@@ -55,7 +55,9 @@ WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
     "paper": Target("paper", hp={"gamma": 0.995, "priority_alpha": 0.6}, seeds=(0, 1, 2, 3, 4)),
-    "office_4car": Target("office_4car", training=WAITING, steps=800_000, seeds=(0, 1, 2)),
+    "office_4car": Target(
+        "office_4car", training=WAITING, steps=800_000, hp={"hidden": (512, 512)}, seeds=(0, 1, 2)
+    ),
     "office_4car_buttons": Target("office_4car", BUTTONS, WAITING, steps=800_000),
     "crites_barto": Target("crites_barto", hp=SQUARED),
     "crites_barto_independent": Target("crites_barto", algo="independent", hp=SQUARED),
