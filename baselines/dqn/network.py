@@ -101,7 +101,7 @@ def td_update(
     if "weight" in batch:
         rows = nn.functional.smooth_l1_loss(q_taken, target, reduction="none")
         loss = (batch["weight"] * rows).mean()
-    else:
+    else:  # the plain mean, so that uniform replay trains bit for bit as it always did
         loss = nn.functional.smooth_l1_loss(q_taken, target)
     if margin_weight:
         loss = loss + margin_weight * margin_loss(q_all, batch, margin)

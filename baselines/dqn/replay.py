@@ -29,17 +29,20 @@ class ReplayBuffer:
         self.guided = np.zeros(capacity, dtype=bool)
         self.reward = np.zeros(capacity, dtype=np.float32)
         self.discount = np.zeros(capacity, dtype=np.float32)
-        self.size = 0
-        self.cursor = 0
+        self.added = 0  # transitions added so far; the next goes to row added % capacity
         self.alpha = alpha
         self.priority = np.zeros(capacity if alpha else 0)
         self.max_priority = 1.0
-        self.added = 0  # transitions added so far
         self.written = np.zeros(capacity if alpha else 0, dtype=np.int64)  # `added` then
         self.drawn = np.zeros(0, dtype=np.int64)  # the last batch, by `added` at its writes
 
+    @property
+    def size(self) -> int:
+        """Transitions stored."""
+        return min(self.added, self.capacity)
+
     def add(self, t: Transition) -> None:
-        i = self.cursor
+        i = self.added % self.capacity
         self.obs[i], self.mask[i], self.action[i], self.guided[i] = (
             t.obs,
             t.mask,
@@ -52,8 +55,6 @@ class ReplayBuffer:
             self.priority[i] = self.max_priority
             self.written[i] = self.added
         self.added += 1
-        self.cursor = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
 
     def sample(
         self, batch_size: int, rng: np.random.Generator, beta: float = 1.0
@@ -69,7 +70,7 @@ class ReplayBuffer:
         idx = np.minimum(np.searchsorted(cdf, points, side="right"), self.size - 1)
         self.drawn = self.written[idx]
         weight = (priority[idx] / priority.min()) ** -beta  # (size·P)^-β over its largest
-        return {**self.rows(idx), "weight": weight.astype(np.float32)}
+        return self.rows(idx, weight.astype(np.float32))
 
     def prioritize(self, td_error: np.ndarray) -> None:
         """Set the priorities of the last batch drawn from its absolute TD errors (a row
@@ -80,11 +81,12 @@ class ReplayBuffer:
         self.priority[row[kept]] = priority
         self.max_priority = max(self.max_priority, float(priority.max(initial=0.0)))
 
-    def rows(self, idx: np.ndarray) -> dict[str, np.ndarray]:
-        """The transitions in rows ``idx``, by field; with priorities, also a ``weight`` of
-        ones (``sample`` sets the real ones), so that every batch has the same fields."""
+    def rows(self, idx: np.ndarray, weight: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The transitions in rows ``idx``, by field; with priorities also their importance
+        ``weight`` (ones if not given), so that every batch of this buffer has the same
+        fields."""
         keys = ("obs", "mask", "action", "guided", "reward", "discount", "next_obs", "next_mask")
         batch = {key: getattr(self, key)[idx] for key in keys}
         if self.alpha:
-            batch["weight"] = np.ones(len(idx), dtype=np.float32)
+            batch["weight"] = np.ones(len(idx), dtype=np.float32) if weight is None else weight
         return batch

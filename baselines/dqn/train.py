@@ -627,8 +627,7 @@ class Run:
         )
         if self.last_delivered < 1.0:
             return float("inf")
-        weight = self.hp.eval_worst_weight
-        return self.last_eval + weight * self.last_worst if weight else self.last_eval
+        return self.last_eval + self.hp.eval_worst_weight * self.last_worst
 
     def model_payload(self) -> dict[str, Any]:
         hp = dataclasses.asdict(self.hp)
