@@ -374,6 +374,30 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
         torch.set_num_threads(threads)
 
 
+def test_a_held_out_day_without_passengers_is_left_out_of_the_score():
+    """Seeds 2 and 3 draw empty days of this traffic, seed 1 two passengers: the score
+    over days 1, 2 is day 1's, and a run whose every held-out day is empty is refused."""
+    import egcs
+    from baselines.dqn.train import DQNConfig, Run
+    from egcs.config import ConfigError
+
+    sparse = {"traffic.rate_per_s": 0.002, "traffic.duration_s": 400, "env.end_s": 28200}
+    cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform", **sparse})
+    hp = DQNConfig(num_envs=1, hidden=(8,))
+
+    def score(seeds):
+        run = Run(cfg, dataclasses.replace(hp, eval_seeds=seeds))
+        return run.evaluate(), run.last_eval, run.last_delivered, run.reference
+
+    alone = score((1,))
+    assert alone[2] == 1.0 and alone[0] == alone[1] < INF  # both delivered: a real mean
+    assert score((1, 2)) == alone
+    with pytest.raises(
+        ConfigError, match=re.escape("--hp eval_seeds: no held-out day has passengers (got [2, 3])")
+    ):
+        score((2, 3))
+
+
 @pytest.mark.parametrize("algo", ["shared", "independent"])
 def test_an_ensemble_of_runs_plays_the_mean_of_their_q_values(tmp_path, capsys, algo):
     """``egcs ensemble`` joins runs that differ only in their seed: each car's Q is the mean

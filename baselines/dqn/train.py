@@ -593,14 +593,20 @@ class Run:
     # --- evaluation, logs, checkpoints ----------------------------------------------
 
     def held_out(self, make: Any, config: Config) -> list[dict[str, Any]]:
-        """The metrics of ``make(env)``'s policy on each held-out day of ``config``; with
-        the learner's process, it plays the second half of the days meanwhile."""
+        """The metrics of ``make(env)``'s policy on each held-out day of ``config`` that
+        has passengers (an empty day says nothing of a policy); with the learner's
+        process, it plays the second half of the days meanwhile."""
         seeds = list(self.hp.eval_seeds)
         if self.remote is None or len(seeds) < 2:
-            return play_days(config, make, seeds)
-        half = len(seeds) // 2
-        self.remote.start_playing(config, make, seeds[half:])
-        return play_days(config, make, seeds[:half]) + self.remote.finish_playing()
+            days = play_days(config, make, seeds)
+        else:
+            half = len(seeds) // 2
+            self.remote.start_playing(config, make, seeds[half:])
+            days = play_days(config, make, seeds[:half]) + self.remote.finish_playing()
+        days = [m for m in days if m["passengers"]]
+        if not days:
+            raise fail("--hp eval_seeds", "no held-out day has passengers", seeds)
+        return days
 
     def evaluate(self) -> float:
         """The greedy policy's score on the held-out days: its ``eval_metric``, plus
@@ -622,9 +628,7 @@ class Run:
         days = self.held_out(greedy, self.config)
         self.last_eval = float(np.mean([m[metric] for m in days]))
         self.last_worst = float(np.mean([m["max_wait_s"] for m in days]))
-        self.last_delivered = float(
-            np.mean([m["delivered"] / max(1, m["passengers"]) for m in days])
-        )
+        self.last_delivered = float(np.mean([m["delivered"] / m["passengers"] for m in days]))
         if self.last_delivered < 1.0:
             return float("inf")
         return self.last_eval + self.hp.eval_worst_weight * self.last_worst
