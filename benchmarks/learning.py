@@ -65,7 +65,7 @@ TARGETS = {
     "up_peak": Target(
         "up_peak",
         training=WAITING,
-        hp={"eval_metric": "mean_wait_s", "park_when_covered": True},
+        hp={"eval_metric": "mean_wait_s", "park_when_covered": True, "hidden": (512, 512)},
         seeds=(0, 1, 2, 3, 4),
     ),
     "up_peak_dcs": Target("up_peak_dcs", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
