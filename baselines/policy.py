@@ -220,6 +220,12 @@ def play_days(config: Config, make: Callable[[Any], Policy], seeds: Sequence[int
     return days
 
 
+def with_passengers(days: list[dict]) -> list[dict]:
+    """The days of ``play_days`` that had passengers: an empty day (NaN waits) says
+    nothing of a policy and is left out of a held-out score."""
+    return [day for day in days if day["passengers"]]
+
+
 def run_episode(
     env: Any,
     policy: Policy,

@@ -40,6 +40,7 @@ from baselines.policy import (
     TRAIN_SEED_BASE,
     make_policy,
     play_days,
+    with_passengers,
 )
 from egcs.assign import DISPATCHER
 from egcs.config import Config, ConfigError, config_from_dict, fail
@@ -228,8 +229,10 @@ def read_run(path: Path, where: str) -> dict[str, Any]:
 
 
 def held_out(config: Config, make: Any, metric: str) -> float:
-    """Mean ``metric`` of ``make(env)``'s policy over the held-out days."""
-    return float(np.mean([day[metric] for day in play_days(config, make, HELD_OUT_SEEDS)]))
+    """Mean ``metric`` of ``make(env)``'s policy over the held-out days that have
+    passengers."""
+    days = with_passengers(play_days(config, make, HELD_OUT_SEEDS))
+    return float(np.mean([day[metric] for day in days])) if days else float("nan")
 
 
 def train(

@@ -374,12 +374,12 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
         torch.set_num_threads(threads)
 
 
-def test_a_held_out_day_without_passengers_is_left_out_of_the_score():
+def test_a_held_out_day_without_passengers_is_left_out_of_the_score(tmp_path, capsys):
     """Seeds 2 and 3 draw empty days of this traffic, seed 1 two passengers: the score
-    over days 1, 2 is day 1's, and a run whose every held-out day is empty is refused."""
+    over days 1, 2 is day 1's, and a run whose every held-out day is empty is refused
+    before it writes anything."""
     import egcs
     from baselines.dqn.train import DQNConfig, Run
-    from egcs.config import ConfigError
 
     sparse = {"traffic.rate_per_s": 0.002, "traffic.duration_s": 400, "env.end_s": 28200}
     cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform", **sparse})
@@ -392,10 +392,23 @@ def test_a_held_out_day_without_passengers_is_left_out_of_the_score():
     alone = score((1,))
     assert alone[2] == 1.0 and alone[0] == alone[1] < INF  # both delivered: a real mean
     assert score((1, 2)) == alone
-    with pytest.raises(
-        ConfigError, match=re.escape("--hp eval_seeds: no held-out day has passengers (got [2, 3])")
-    ):
-        score((2, 3))
+    sets = [a for key, value in sparse.items() for a in ("--set", f"{key}={value}")]
+    out = tmp_path / "run"
+    building = ["--config", "paper", "--set", "building.cars=2", "--set", "traffic.profile=uniform"]
+    args = [
+        "train",
+        *building,
+        *sets,
+        "--steps",
+        "8",
+        "--hp",
+        "eval_seeds=[2, 3]",
+        "--out",
+        str(out),
+    ]
+    assert main(args) == 2 and not out.exists()
+    err = "error: --hp eval_seeds: no held-out day has passengers (got [2, 3])\n"
+    assert capsys.readouterr().err == err
 
 
 @pytest.mark.parametrize("algo", ["shared", "independent"])

@@ -57,6 +57,7 @@ from baselines.policy import (
     make_policy,
     needs_observations,
     play_days,
+    with_passengers,
 )
 from egcs.config import Config, fail, show_value
 from egcs.env import ElevatorEnv
@@ -359,6 +360,8 @@ class Run:
     """Everything a training run owns; pickled whole into ``state.pt`` for ``--resume``."""
 
     def __init__(self, config: Config, hp: DQNConfig) -> None:
+        if not any(len(generate(config, np.random.default_rng(s))) for s in hp.eval_seeds):
+            raise fail("--hp eval_seeds", "no held-out day has passengers", list(hp.eval_seeds))
         self.given_config = config  # as the user gave it: the heuristics' references
         self.config, self.hp = training_config(config, hp), hp
         config = self.config
@@ -594,8 +597,8 @@ class Run:
 
     def held_out(self, make: Any, config: Config) -> list[dict[str, Any]]:
         """The metrics of ``make(env)``'s policy on each held-out day of ``config`` that
-        has passengers (an empty day says nothing of a policy); with the learner's
-        process, it plays the second half of the days meanwhile."""
+        has passengers (``__init__`` refuses a run with none); with the learner's process,
+        it plays the second half of the days meanwhile."""
         seeds = list(self.hp.eval_seeds)
         if self.remote is None or len(seeds) < 2:
             days = play_days(config, make, seeds)
@@ -603,15 +606,12 @@ class Run:
             half = len(seeds) // 2
             self.remote.start_playing(config, make, seeds[half:])
             days = play_days(config, make, seeds[:half]) + self.remote.finish_playing()
-        days = [m for m in days if m["passengers"]]
-        if not days:
-            raise fail("--hp eval_seeds", "no held-out day has passengers", seeds)
-        return days
+        return with_passengers(days)
 
     def evaluate(self) -> float:
-        """The greedy policy's score on the held-out days: its ``eval_metric``, plus
-        ``eval_worst_weight`` × its mean longest wait; a policy that leaves anyone
-        undelivered scores infinity."""
+        """The greedy policy's score on the held-out days that have passengers: its
+        ``eval_metric``, plus ``eval_worst_weight`` × its mean longest wait; a policy that
+        leaves anyone undelivered scores infinity."""
         metric = self.hp.eval_metric
         if not self.reference:  # on the config as given, as egcs evaluate plays them
             for name in REFERENCE_POLICIES:
@@ -740,54 +740,55 @@ def train(
         bar = tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
     next_eval = (run.step // hp.eval_every + 1) * hp.eval_every
     started = time.perf_counter() - run.wall_s
-    with run.learner_process():
-        while run.step < hp.steps:
-            eps = epsilon(hp, run.step)
-            run.vector_step(eps)
-            if run.step >= next_eval or run.step >= hp.steps:
-                next_eval += hp.eval_every
-                eval_started = time.perf_counter()
-                score = run.evaluate()
-                run.eval_wall_s += time.perf_counter() - eval_started
-                run.wall_s = time.perf_counter() - started
-                run.log.append(
-                    {
-                        "step": run.step,
-                        "episodes": run.episodes,
-                        "epsilon": round(eps, 4),
-                        "loss": run.last["loss"],
-                        "mean_q": run.last["q"],
-                        "last_return": run.last["return"],
-                        f"eval_{hp.eval_metric}": run.last_eval,
-                        "eval_max_wait_s": run.last_worst,
-                        "eval_delivered": run.last_delivered,
-                        "best": score <= run.best_score,
-                        "transitions": sum(b.size for b in run.buffers),
-                        "wall_s": round(run.wall_s, 1),
-                        "eval_wall_s": round(run.eval_wall_s, 1),
-                        **{f"{part}_s": round(secs, 2) for part, secs in run.spent.items()},
-                    }
-                )
-                run.checkpoint(out, score)
-                if writer is not None:
-                    for key, value in run.log[-1].items():
-                        if key != "step":
-                            writer.add_scalar(key, float(value), run.step)
-                    writer.flush()
-            if bar is not None:
-                bar.update(hp.num_envs)
-                if run.step // hp.num_envs % 50 == 0:
-                    bar.set_postfix(
-                        eps=f"{eps:.2f}",
-                        loss=f"{run.last['loss']:.3g}",
-                        ret=f"{run.last['return']:.4g}",
-                        eval=f"{run.last_eval:.1f}",
+    try:
+        with run.learner_process():
+            while run.step < hp.steps:
+                eps = epsilon(hp, run.step)
+                run.vector_step(eps)
+                if run.step >= next_eval or run.step >= hp.steps:
+                    next_eval += hp.eval_every
+                    eval_started = time.perf_counter()
+                    score = run.evaluate()
+                    run.eval_wall_s += time.perf_counter() - eval_started
+                    run.wall_s = time.perf_counter() - started
+                    run.log.append(
+                        {
+                            "step": run.step,
+                            "episodes": run.episodes,
+                            "epsilon": round(eps, 4),
+                            "loss": run.last["loss"],
+                            "mean_q": run.last["q"],
+                            "last_return": run.last["return"],
+                            f"eval_{hp.eval_metric}": run.last_eval,
+                            "eval_max_wait_s": run.last_worst,
+                            "eval_delivered": run.last_delivered,
+                            "best": score <= run.best_score,
+                            "transitions": sum(b.size for b in run.buffers),
+                            "wall_s": round(run.wall_s, 1),
+                            "eval_wall_s": round(run.eval_wall_s, 1),
+                            **{f"{part}_s": round(secs, 2) for part, secs in run.spent.items()},
+                        }
                     )
-
-    if bar is not None:
-        bar.close()
-    if writer is not None:
-        writer.close()
+                    run.checkpoint(out, score)
+                    if writer is not None:
+                        for key, value in run.log[-1].items():
+                            if key != "step":
+                                writer.add_scalar(key, float(value), run.step)
+                        writer.flush()
+                if bar is not None:
+                    bar.update(hp.num_envs)
+                    if run.step // hp.num_envs % 50 == 0:
+                        bar.set_postfix(
+                            eps=f"{eps:.2f}",
+                            loss=f"{run.last['loss']:.3g}",
+                            ret=f"{run.last['return']:.4g}",
+                            eval=f"{run.last_eval:.1f}",
+                        )
+    finally:  # also on an error, so that it prints below the bar
+        if bar is not None:
+            bar.close()
+        if writer is not None:
+            writer.close()
     return run
 
 
