@@ -732,63 +732,61 @@ def train(
         run.hp = dataclasses.replace(run.hp, steps=hp.steps)  # allow extending a run
     hp = run.hp
     torch.set_num_threads(hp.torch_threads)
-    writer = tensorboard_writer(out) if hp.tensorboard else None
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
-    next_eval = (run.step // hp.eval_every + 1) * hp.eval_every
-    started = time.perf_counter() - run.wall_s
-    try:
-        with run.learner_process():
-            while run.step < hp.steps:
-                eps = epsilon(hp, run.step)
-                run.vector_step(eps)
-                if run.step >= next_eval or run.step >= hp.steps:
-                    next_eval += hp.eval_every
-                    eval_started = time.perf_counter()
-                    score = run.evaluate()
-                    run.eval_wall_s += time.perf_counter() - eval_started
-                    run.wall_s = time.perf_counter() - started
-                    run.log.append(
-                        {
-                            "step": run.step,
-                            "episodes": run.episodes,
-                            "epsilon": round(eps, 4),
-                            "loss": run.last["loss"],
-                            "mean_q": run.last["q"],
-                            "last_return": run.last["return"],
-                            f"eval_{hp.eval_metric}": run.last_eval,
-                            "eval_max_wait_s": run.last_worst,
-                            "eval_delivered": run.last_delivered,
-                            "best": score <= run.best_score,
-                            "transitions": sum(b.size for b in run.buffers),
-                            "wall_s": round(run.wall_s, 1),
-                            "eval_wall_s": round(run.eval_wall_s, 1),
-                            **{f"{part}_s": round(secs, 2) for part, secs in run.spent.items()},
-                        }
-                    )
-                    run.checkpoint(out, score)
-                    if writer is not None:
-                        for key, value in run.log[-1].items():
-                            if key != "step":
-                                writer.add_scalar(key, float(value), run.step)
-                        writer.flush()
-                if bar is not None:
-                    bar.update(hp.num_envs)
-                    if run.step // hp.num_envs % 50 == 0:
-                        bar.set_postfix(
-                            eps=f"{eps:.2f}",
-                            loss=f"{run.last['loss']:.3g}",
-                            ret=f"{run.last['return']:.4g}",
-                            eval=f"{run.last_eval:.1f}",
-                        )
-    finally:  # also on an error, so that it prints below the bar
-        if bar is not None:
-            bar.close()
+    with contextlib.ExitStack() as stack:  # closes all on an error too: it prints below the bar
+        writer = tensorboard_writer(out) if hp.tensorboard else None
         if writer is not None:
-            writer.close()
+            stack.callback(writer.close)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
+            stack.enter_context(bar)
+        stack.enter_context(run.learner_process())
+        next_eval = (run.step // hp.eval_every + 1) * hp.eval_every
+        started = time.perf_counter() - run.wall_s
+        while run.step < hp.steps:
+            eps = epsilon(hp, run.step)
+            run.vector_step(eps)
+            if run.step >= next_eval or run.step >= hp.steps:
+                next_eval += hp.eval_every
+                eval_started = time.perf_counter()
+                score = run.evaluate()
+                run.eval_wall_s += time.perf_counter() - eval_started
+                run.wall_s = time.perf_counter() - started
+                run.log.append(
+                    {
+                        "step": run.step,
+                        "episodes": run.episodes,
+                        "epsilon": round(eps, 4),
+                        "loss": run.last["loss"],
+                        "mean_q": run.last["q"],
+                        "last_return": run.last["return"],
+                        f"eval_{hp.eval_metric}": run.last_eval,
+                        "eval_max_wait_s": run.last_worst,
+                        "eval_delivered": run.last_delivered,
+                        "best": score <= run.best_score,
+                        "transitions": sum(b.size for b in run.buffers),
+                        "wall_s": round(run.wall_s, 1),
+                        "eval_wall_s": round(run.eval_wall_s, 1),
+                        **{f"{part}_s": round(secs, 2) for part, secs in run.spent.items()},
+                    }
+                )
+                run.checkpoint(out, score)
+                if writer is not None:
+                    for key, value in run.log[-1].items():
+                        if key != "step":
+                            writer.add_scalar(key, float(value), run.step)
+                    writer.flush()
+            if bar is not None:
+                bar.update(hp.num_envs)
+                if run.step // hp.num_envs % 50 == 0:
+                    bar.set_postfix(
+                        eps=f"{eps:.2f}",
+                        loss=f"{run.last['loss']:.3g}",
+                        ret=f"{run.last['return']:.4g}",
+                        eval=f"{run.last_eval:.1f}",
+                    )
     return run
 
 
