@@ -18,7 +18,7 @@ from egcs.episode import N_ACTIONS, Act, Episode
 from egcs.masks import MASKS, Mask
 from egcs.metrics import summary
 from egcs.observations import OBSERVATIONS, DispatcherObservation, GlobalState
-from egcs.rewards import REWARDS, CostFunction
+from egcs.rewards import REWARDS, Cost, CostFunction
 from egcs.sim import BuildingView, Simulator, integer
 from egcs.traffic import Passengers, as_passengers, generate
 
@@ -83,11 +83,13 @@ class ElevatorEnv(ParallelEnv):
     - ``render_mode``: ``None``, ``"ansi"`` or ``"rgb_array"``.
     - ``max_cycles``: truncate after this many steps (``None``: no limit).
     - ``overrides``: dotted config keys to change, e.g. ``{"building.cars": 2}``.
-    - ``observation``, ``reward``: a name, or a custom observation class / cost function.
+    - ``observation``, ``reward``: a name, or a custom observation class / cost function;
+      a reward may also be a :class:`~egcs.rewards.Cost` (a cost and its discounted twin,
+      as :func:`~egcs.rewards.tail_weighted` gives).
     - ``discount_per_s``: γ per simulated second (0 < γ < 1): ``infos[agent]
       ["discounted_reward"]`` is then ∫ γ^(τ - step start) r(τ) dτ over the step, so an
       SMDP learner's return is ``Σ γ^(τ_i) · discounted_reward_i`` exactly (named
-      rewards only).
+      rewards and Costs only).
     - ``trace``: keep the simulator's event log (``env.unwrapped.sim.trace``) for plots.
     """
 
@@ -105,7 +107,7 @@ class ElevatorEnv(ParallelEnv):
         max_cycles: int | None = None,
         overrides: Mapping[str, Any] | None = None,
         observation: str | type | None = None,
-        reward: str | CostFunction | None = None,
+        reward: str | Cost | CostFunction | None = None,
         trace: bool = False,
         discount_per_s: float | None = None,
     ) -> None:
@@ -127,11 +129,12 @@ class ElevatorEnv(ParallelEnv):
         observe_class = OBSERVATIONS[observe] if isinstance(observe, str) else observe
         self.observe = observe_class(self.config)
         cost = reward or self.config.env.reward
-        named = REWARDS.get(cost) if isinstance(cost, str) else None
+        named = REWARDS.get(cost) if isinstance(cost, str) else cost
+        named = named if isinstance(named, Cost) else None
         self.cost: CostFunction = named.total if named else cost
         if discount_per_s is not None:
             if named is None:
-                raise ValueError(f"discount_per_s: needs a named reward (got {cost!r})")
+                raise ValueError(f"discount_per_s: needs a named reward or a Cost (got {cost!r})")
             real = isinstance(discount_per_s, Real) and not isinstance(discount_per_s, bool)
             if not (real and 0.0 < discount_per_s < 1.0):
                 raise ValueError(f"discount_per_s: must be in (0, 1) (got {discount_per_s!r})")

@@ -11,6 +11,9 @@ step added, times ``env.reward_scale``:
 - both add ``env.energy_weight_s_per_kwh × kWh`` drawn so far (DESIGN.md §8), so a
   learner can trade waiting for energy.
 - ``squared_waiting``: Crites & Barto's Σ (w_end² - w_start²) over waiting passengers.
+- :func:`tail_weighted` (a :class:`Cost` to pass as ``reward``, not a config name):
+  ``waiting`` plus ``squared_waiting`` / (2 × tail_s), between the two: a passenger who
+  has waited w seconds costs 1 + w / tail_s person-seconds per second.
 
 The named rewards also know their cost discounted within a step
 (:meth:`egcs.sim.Simulator.discount_from`), which the env reports as
@@ -79,3 +82,29 @@ REWARDS: dict[str, Cost] = {
     "waiting": _named("waiting_person_s", with_energy=True),
     "squared_waiting": _named("squared_wait_s2", with_energy=False),
 }
+
+
+@mypyc_attr(allow_interpreted_subclasses=True)
+class TailWeighted:
+    """A waiting cost plus a squared-waiting cost / (2 × ``tail_s``), in person-seconds."""
+
+    def __init__(self, waiting: CostFunction, squared: CostFunction, tail_s: float) -> None:
+        self.waiting = waiting
+        self.squared = squared
+        self.tail_s = tail_s
+
+    def __call__(self, sim: Simulator) -> float:
+        return self.waiting(sim) + self.squared(sim) / (2.0 * self.tail_s)
+
+
+def tail_weighted(tail_s: float) -> Cost:
+    """``waiting`` with long waits weighed more: a passenger who has waited w seconds
+    costs 1 + w / ``tail_s`` person-seconds per second (w² / 2 grows at w per second),
+    and the same discounted within a step."""
+    if not tail_s > 0:
+        raise ValueError(f"tail_s: must be > 0 (got {tail_s!r})")
+    waiting, squared = REWARDS["waiting"], REWARDS["squared_waiting"]
+    return Cost(
+        TailWeighted(waiting.total, squared.total, tail_s),
+        TailWeighted(waiting.discounted, squared.discounted, tail_s),
+    )

@@ -411,6 +411,25 @@ def test_a_held_out_day_without_passengers_is_left_out_of_the_score(tmp_path, ca
     assert capsys.readouterr().err == err
 
 
+def test_tail_s_weighs_the_training_reward_and_needs_the_waiting_reward(tmp_path, capsys):
+    """With ``--hp tail_s`` the training buildings count ``waiting`` tail-weighted (the
+    held-out days are scored on metrics, not rewards); under another reward the run is
+    refused before it writes anything."""
+    import egcs
+    from baselines.dqn.train import DQNConfig, Run
+    from egcs.rewards import TailWeighted
+
+    cfg = egcs.load_config("paper", {"env.reward": "waiting"})
+    run = Run(cfg, DQNConfig(num_envs=2, hidden=(8,), tail_s=60.0))
+    costs = [building.unwrapped.cost for building in run.buildings]
+    assert all(isinstance(c, TailWeighted) and c.tail_s == 60.0 for c in costs)
+    out = tmp_path / "run"
+    args = ["train", "--config", "paper", "--steps", "8", "--hp", "tail_s=60", "--out", str(out)]
+    assert main(args) == 2 and not out.exists()
+    err = "error: --hp tail_s: needs --set env.reward=waiting (got 'system')\n"
+    assert capsys.readouterr().err == err
+
+
 @pytest.mark.parametrize("algo", ["shared", "independent"])
 def test_an_ensemble_of_runs_plays_the_mean_of_their_q_values(tmp_path, capsys, algo):
     """``egcs ensemble`` joins runs that differ only in their seed: each car's Q is the mean

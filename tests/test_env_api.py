@@ -401,3 +401,22 @@ def test_discounted_reward_is_the_exact_integral_within_the_step():
     assert infos["car_0"]["discounted_reward"] == pytest.approx(exact, rel=1e-12)
     with pytest.raises(ValueError, match="discount_per_s"):
         egcs.parallel_env("paper", discount_per_s=1.0)
+
+
+def test_a_tail_weighted_reward_adds_squared_waits_over_twice_the_tail():
+    # the same door cycle: the one waiting costs 15 s + 15² / (2 × 30 s) = 18.75 s, and
+    # discounted the waiting integral plus the squared one over 60 s
+    from egcs.rewards import tail_weighted
+
+    g, beta = 0.99, -np.log(0.99)
+    rows = [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0)]
+    env = egcs.parallel_env("paper", reward=tail_weighted(30.0), discount_per_s=g)
+    env.reset(options={"passengers": rows})
+    _, rewards, _, _, infos = env.step({"car_0": Action.OPEN_UP})
+    assert rewards["car_0"] == -18.75
+    waiting = (1 - g**15) / beta
+    squared = 2 * ((1 - g**15) / beta**2 - 15 * g**15 / beta)
+    exact = -(waiting + squared / 60.0)
+    assert infos["car_0"]["discounted_reward"] == pytest.approx(exact, rel=1e-12)
+    with pytest.raises(ValueError, match=r"^tail_s: must be > 0 \(got 0\.0\)$"):
+        tail_weighted(0.0)

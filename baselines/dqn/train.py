@@ -63,6 +63,7 @@ from egcs.config import Config, fail, show_value
 from egcs.env import ElevatorEnv
 from egcs.metrics import METRIC_KEYS
 from egcs.observations import OBSERVATIONS
+from egcs.rewards import REWARDS, Cost, tail_weighted
 from egcs.traffic import generate
 from egcs.wrappers import DispatcherOnly
 
@@ -96,6 +97,7 @@ RANGES = {
     "epsilon_end": (0.0, 1.0, (True, True)),
     "epsilon_decay_steps": (0, INF, (True, False)),
     "reward_scale": (0.0, INF, (False, False)),
+    "tail_s": (0.0, INF, (True, False)),
     "max_grad_norm": (0.0, INF, (False, False)),
     "guide_share": (0.0, 1.0, (True, True)),
     "lookahead_s": (0.0, INF, (True, False)),
@@ -168,6 +170,11 @@ class DQNConfig:
     reward_scale: float = 0.01
     """The one scale of the team reward the learner sees (person-seconds are large): the
     training env's ``env.reward_scale`` is set to it."""
+    tail_s: float = 0.0
+    """Weigh long waits more in the training reward (0: off; needs ``env.reward:
+    waiting``): a passenger who has waited w seconds costs 1 + w / tail_s person-seconds
+    per second (``egcs.rewards.tail_weighted``), so that the learner does not trade a few
+    long waits for a lower mean."""
     max_grad_norm: float = 10.0
     """Gradient clipping norm."""
     hidden: tuple[int, ...] = (256, 256)
@@ -313,8 +320,10 @@ class WindowedEnv(ElevatorEnv):
     window, the cars start empty at their start floors, and the episode ends by
     truncation at the window's end."""
 
-    def __init__(self, config: Config, window_s: float, discount_per_s: float) -> None:
-        super().__init__(config, discount_per_s=discount_per_s)
+    def __init__(
+        self, config: Config, window_s: float, discount_per_s: float, reward: Cost
+    ) -> None:
+        super().__init__(config, reward=reward, discount_per_s=discount_per_s)
         self.window_s = window_s
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -337,13 +346,24 @@ def training_config(config: Config, hp: DQNConfig) -> Config:
     return config.replace({**overrides, "env.reward_scale": hp.reward_scale})
 
 
+def training_reward(config: Config, hp: DQNConfig) -> Cost:
+    """The cost the learner's reward counts: the building's ``env.reward``, or with
+    ``hp.tail_s`` its waiting tail-weighted."""
+    if not hp.tail_s:
+        return REWARDS[config.env.reward]
+    if config.env.reward != "waiting":
+        raise fail("--hp tail_s", "needs --set env.reward=waiting", config.env.reward)
+    return tail_weighted(hp.tail_s)
+
+
 def make_vec_env(config: Config, hp: DQNConfig):
     """``num_envs`` copies of the building, every car a sub-env (SuperSuit); with
     ``hp.cars``, the dispatcher the only sub-env of each."""
+    reward = training_reward(config, hp)
     if hp.window_s > 0:
-        env: Any = WindowedEnv(config, hp.window_s, hp.gamma)
+        env: Any = WindowedEnv(config, hp.window_s, hp.gamma, reward)
     else:
-        env = ElevatorEnv(config, discount_per_s=hp.gamma)
+        env = ElevatorEnv(config, reward=reward, discount_per_s=hp.gamma)
     if hp.cars:
         env = DispatcherOnly(env, make_policy(hp.cars, env, hp.seed))
     vec = ss.pettingzoo_env_to_vec_env_v1(env)
