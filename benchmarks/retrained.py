@@ -53,18 +53,20 @@ def main() -> None:
         f"{platform.machine()}, Python {platform.python_version()}, egcs compiled: {egcs.compiled}"
     )
     print(f"days {args.seeds}; means over the days of the target's metric and of the worst wait")
-    print(f"{'target':26} {'metric':22} {'policy':36} {'metric':>10} {'max wait s':>11}")
+    retrained_of = {name: f"dqn:{Path(args.runs) / name}" for name in names}
+    width = max([36, *map(len, retrained_of.values())])  # the policy column fits every name
+    print(f"{'target':26} {'metric':22} {'policy':{width}} {'metric':>10} {'max wait s':>11}")
     for name in names:
         target, metric = TARGETS[name], metric_of(name)
         cfg = egcs.load_config(target.config, target.settings)
-        shipped, retrained = f"dqn:{name}", f"dqn:{Path(args.runs) / name}"
+        shipped, retrained = f"dqn:{name}", retrained_of[name]
         policies = [*RULES, shipped, retrained]
         results, _ = evaluate(cfg, policies, seeds, workers=args.workers, progress=False)
         means = {}
         for policy in policies:
             mean = results["policies"][policy]["mean"]  # over the days
             means[policy] = value, worst = mean[metric], mean["max_wait_s"]
-            print(f"{name:26} {metric:22} {policy:36} {value:10.2f} {worst:11.1f}")
+            print(f"{name:26} {metric:22} {policy:{width}} {value:10.2f} {worst:11.1f}")
         better = all(r < s for r, s in zip(means[retrained], means[shipped], strict=True))
         print(f"{name:26} replace the shipped model: {'yes' if better else 'no'}")
 

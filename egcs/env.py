@@ -129,18 +129,18 @@ class ElevatorEnv(ParallelEnv):
         observe_class = OBSERVATIONS[observe] if isinstance(observe, str) else observe
         self.observe = observe_class(self.config)
         cost = reward or self.config.env.reward
-        named = REWARDS.get(cost) if isinstance(cost, str) else cost
-        named = named if isinstance(named, Cost) else None
-        self.cost: CostFunction = named.total if named else cost
+        pair = REWARDS.get(cost) if isinstance(cost, str) else cost
+        pair = pair if isinstance(pair, Cost) else None  # a cost and its discounted twin
+        self.cost: CostFunction = pair.total if pair else cost
         if discount_per_s is not None:
-            if named is None:
+            if pair is None:
                 raise ValueError(f"discount_per_s: needs a named reward or a Cost (got {cost!r})")
             real = isinstance(discount_per_s, Real) and not isinstance(discount_per_s, bool)
             if not (real and 0.0 < discount_per_s < 1.0):
                 raise ValueError(f"discount_per_s: must be in (0, 1) (got {discount_per_s!r})")
             discount_per_s = float(discount_per_s)  # NumPy floats too, in both builds
         self.discount_per_s = discount_per_s
-        self.discounted_cost = named.discounted if named else None
+        self.discounted_cost = pair.discounted if pair else None
         self.mask = MASKS[self.config.env.action_mask]
         self._state = GlobalState(self.config)
         # one space object per env, returned by every call (the PettingZoo idiom)

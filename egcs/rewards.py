@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 from mypy_extensions import mypyc_attr
 
+from egcs.config import ConfigError
 from egcs.energy import J_PER_KWH
 from egcs.sim import Simulator
 
@@ -44,7 +45,7 @@ def fold_discounted(
 
 
 class Cost(NamedTuple):
-    """A named reward's running cost, and the same cost discounted since the step began."""
+    """A reward's running cost, and the same cost discounted since the step began."""
 
     total: CostFunction
     discounted: CostFunction
@@ -102,7 +103,7 @@ def tail_weighted(tail_s: float) -> Cost:
     costs 1 + w / ``tail_s`` person-seconds per second (w² / 2 grows at w per second),
     and the same discounted within a step."""
     if not tail_s > 0:
-        raise ValueError(f"tail_s: must be > 0 (got {tail_s!r})")
+        raise ConfigError(f"tail_s: must be > 0 (got {tail_s!r})")
     waiting, squared = REWARDS["waiting"], REWARDS["squared_waiting"]
     return Cost(
         TailWeighted(waiting.total, squared.total, tail_s),

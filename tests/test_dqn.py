@@ -421,7 +421,8 @@ def test_tail_s_weighs_the_training_reward_and_needs_the_waiting_reward(tmp_path
 
     cfg = egcs.load_config("paper", {"env.reward": "waiting"})
     run = Run(cfg, DQNConfig(num_envs=2, hidden=(8,), tail_s=60.0))
-    costs = [building.unwrapped.cost for building in run.buildings]
+    envs = [building.unwrapped for building in run.buildings]
+    costs = [c for env in envs for c in (env.cost, env.discounted_cost)]  # both, for SMDP
     assert all(isinstance(c, TailWeighted) and c.tail_s == 60.0 for c in costs)
     out = tmp_path / "run"
     args = ["train", "--config", "paper", "--steps", "8", "--hp", "tail_s=60", "--out", str(out)]

@@ -406,7 +406,7 @@ def test_discounted_reward_is_the_exact_integral_within_the_step():
 def test_a_tail_weighted_reward_adds_squared_waits_over_twice_the_tail():
     # the same door cycle: the one waiting costs 15 s + 15² / (2 × 30 s) = 18.75 s, and
     # discounted the waiting integral plus the squared one over 60 s
-    from egcs.rewards import tail_weighted
+    from egcs.rewards import REWARDS, tail_weighted
 
     g, beta = 0.99, -np.log(0.99)
     rows = [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0)]
@@ -418,5 +418,15 @@ def test_a_tail_weighted_reward_adds_squared_waits_over_twice_the_tail():
     squared = 2 * ((1 - g**15) / beta**2 - 15 * g**15 / beta)
     exact = -(waiting + squared / 60.0)
     assert infos["car_0"]["discounted_reward"] == pytest.approx(exact, rel=1e-12)
-    with pytest.raises(ValueError, match=r"^tail_s: must be > 0 \(got 0\.0\)$"):
+    with pytest.raises(egcs.ConfigError, match=r"^tail_s: must be > 0 \(got 0\.0\)$"):
         tail_weighted(0.0)
+    # with an energy weight the kWh are counted once, with the waiting
+    energy = {"env.energy_weight_s_per_kwh": 500.0}
+    env = egcs.parallel_env("paper", reward=tail_weighted(30.0), overrides=energy)
+    env.reset(options={"passengers": rows})
+    env.step({"car_0": Action.OPEN_UP})
+    env.step({"car_0": Action.UP})
+    sim = env.unwrapped.sim
+    waiting, squared = REWARDS["waiting"].total(sim), REWARDS["squared_waiting"].total(sim)
+    assert sim.energy_kwh() > 0 and waiting > sim.waiting_person_s
+    assert env.unwrapped.cost(sim) == waiting + squared / 60.0

@@ -174,7 +174,7 @@ class DQNConfig:
     """Weigh long waits more in the training reward (0: off; needs ``env.reward:
     waiting``): a passenger who has waited w seconds costs 1 + w / tail_s person-seconds
     per second (``egcs.rewards.tail_weighted``), so that the learner does not trade a few
-    long waits for a lower mean."""
+    long waits for a lower mean. A looking-ahead guide weighs its choices by it too."""
     max_grad_norm: float = 10.0
     """Gradient clipping norm."""
     hidden: tuple[int, ...] = (256, 256)
