@@ -56,7 +56,11 @@ BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
     "paper": Target("paper", hp={"gamma": 0.995, "priority_alpha": 0.6}, seeds=(0, 1, 2, 3, 4)),
     "office_4car": Target(
-        "office_4car", training=WAITING, steps=800_000, hp={"hidden": (512, 512)}, seeds=(0, 1, 2)
+        "office_4car",
+        training=WAITING,
+        steps=800_000,
+        hp={"hidden": (512, 512), "tail_s": 60.0},
+        seeds=(0, 1, 2),
     ),
     "office_4car_buttons": Target(
         "office_4car", BUTTONS, WAITING, steps=800_000, hp={"hidden": (512, 512)}, seeds=(0, 1, 2)
