@@ -275,7 +275,7 @@ def cmd_models(args: argparse.Namespace) -> int:
             what += f"{listed(members, 'seed')}) kept at steps {listed(members, 'step')}"
         else:
             what = f"{payload['algo']} DQN kept at step {payload['step']}"
-        tail = f" weighed by tail_s {hp['tail_s']:g}" if hp.get("tail_s") else ""
+        tail = f" weighted by tail_s {hp['tail_s']:g}" if hp.get("tail_s") else ""
         print(
             f"dqn:{name:<26} {what} of {hp['steps']} (best held-out {hp['eval_metric']}), "
             f"on {describe(cfg)}{tail}, hall_sensing {cfg.env.hall_sensing}"

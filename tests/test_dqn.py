@@ -464,6 +464,8 @@ def test_an_ensemble_of_runs_plays_the_mean_of_their_q_values(tmp_path, capsys, 
 def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     """Runs of one seed, runs that differ in a hyperparameter, one run alone, or a place
     it cannot write to are each refused in one line."""
+    from baselines.dqn.checkpoint import load_model, save_atomic
+
     a, b = tmp_path / "a", tmp_path / "b"
     assert train(a, "shared", 200) == 0
     assert train(b, "shared", 200, "--hp", "seed=1", "--hp", "gamma=0.98") == 0
@@ -484,6 +486,22 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     assert capsys.readouterr().err == (
         "error: ensemble: its runs must differ only in their seed "
         "(got config.env.reward 'system' and 'waiting')\n"
+    )
+    # a file from before a hyperparameter existed played it at its default
+    old = load_model(c)
+    del old["hyperparameters"]["tail_s"]
+    save_atomic(old, c / "model.pt")
+    d = tmp_path / "d"
+    assert (
+        train(
+            d, "shared", 200, "--hp", "seed=3", "--set", "env.reward=waiting", "--hp", "tail_s=60"
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["ensemble", str(c), str(d), "--out", out]) == 2
+    assert capsys.readouterr().err == (
+        "error: ensemble: its runs must differ only in their seed (got tail_s 0.0 and 60.0)\n"
     )
     assert main(["ensemble", str(a), "--out", out]) == 2
     assert capsys.readouterr().err == "error: ensemble: needs two runs or more (got 1)\n"

@@ -10,6 +10,7 @@ and ``log.csv``.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 from pathlib import Path
@@ -87,17 +88,20 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     if len(payloads) < 2:
         raise fail("ensemble", "needs two runs or more", len(payloads))
 
+    from baselines.dqn.train import DQNConfig  # lazily: the trainer imports this module
+
+    defaults = dataclasses.asdict(DQNConfig())
+
     def settings(payload: dict[str, Any]) -> dict[str, Any]:
-        hp = {
-            k: tuple(v) if isinstance(v, list) else v for k, v in payload["hyperparameters"].items()
-        }
+        recorded = {**defaults, **payload["hyperparameters"]}  # older: defaults filled in
+        hp = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
         shared = {k: payload[k] for k in SETTINGS if k in payload}
         shared["config"] = load_config(payload["config"]).to_dict()  # older: defaults filled in
         return {**flat(shared), **hp, "seed": None}
 
     first = settings(payloads[0])
     for other in map(settings, payloads[1:]):
-        # a field one run does not record (an older file, from before it) is not compared
+        # a setting one run does not record (an older file, from before it) is not compared
         differs = sorted(key for key in first.keys() & other.keys() if first[key] != other[key])
         if differs:
             key = differs[0]
