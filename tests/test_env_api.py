@@ -406,7 +406,7 @@ def test_discounted_reward_is_the_exact_integral_within_the_step():
 def test_a_tail_weighted_reward_adds_squared_waits_over_twice_the_tail():
     # the same door cycle: the one waiting costs 15 s + 15² / (2 × 30 s) = 18.75 s, and
     # discounted the waiting integral plus the squared one over 60 s
-    from egcs.rewards import REWARDS, tail_weighted
+    from egcs.rewards import tail_weighted
 
     g, beta = 0.99, -np.log(0.99)
     rows = [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0)]
@@ -427,6 +427,6 @@ def test_a_tail_weighted_reward_adds_squared_waits_over_twice_the_tail():
     env.step({"car_0": Action.OPEN_UP})
     env.step({"car_0": Action.UP})
     sim = env.unwrapped.sim
-    waiting, squared = REWARDS["waiting"].total(sim), REWARDS["squared_waiting"].total(sim)
-    assert sim.energy_kwh() > 0 and waiting > sim.waiting_person_s
-    assert env.unwrapped.cost(sim) == waiting + squared / 60.0
+    waiting = sim.waiting_person_s + 500.0 * sim.energy_kwh()
+    assert sim.energy_kwh() > 0
+    assert env.unwrapped.cost(sim) == pytest.approx(waiting + sim.squared_wait_s2 / 60.0, rel=1e-12)

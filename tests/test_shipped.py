@@ -143,11 +143,11 @@ def test_shipping_a_run_stores_its_model_compact(tmp_path, monkeypatch):
 def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     """``benchmarks/learning.py``'s ``TARGETS`` (what ``make models`` trains) name every
     shipped model, with the config, hyperparameters and training seeds (several: an
-    ensemble) its checkpoint records (a field an older checkpoint lacks must be at its
-    default)."""
+    ensemble) its checkpoint records (a hyperparameter an older checkpoint lacks counts
+    as it was trained, ``recorded_hyperparameters``)."""
     import dataclasses
 
-    from baselines.dqn.train import DQNConfig, training_config
+    from baselines.dqn.train import DQNConfig, recorded_hyperparameters, training_config
 
     learning = learning_module()
     assert set(learning.TARGETS) == set(SHIPPED)
@@ -161,8 +161,6 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
         trained = load_config(payload["config"]).to_dict()  # older files: defaults filled in
         assert trained == training_config(config, hp).to_dict(), name
         expected = dataclasses.asdict(hp)
-        recorded = {
-            key: payload["hyperparameters"].get(key, value) for key, value in expected.items()
-        }
+        recorded = recorded_hyperparameters(payload)
         recorded = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
         assert recorded == expected, name

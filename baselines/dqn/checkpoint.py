@@ -10,7 +10,6 @@ and ``log.csv``.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import platform
 from pathlib import Path
@@ -84,16 +83,15 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     """One ``model.pt`` payload of several runs trained alike but for their seeds: its
     networks are theirs, run after run, played as the mean of their Q-values; its
     ``members`` record each run's seed and kept step; the rest is the first run's. Runs
-    that differ in anything else they record are one :class:`ConfigError` line."""
+    that differ in anything else they record (a hyperparameter an older file lacks as it
+    was trained: ``recorded_hyperparameters``) are one :class:`ConfigError` line."""
     if len(payloads) < 2:
         raise fail("ensemble", "needs two runs or more", len(payloads))
 
-    from baselines.dqn.train import DQNConfig  # lazily: the trainer imports this module
-
-    defaults = dataclasses.asdict(DQNConfig())
+    from baselines.dqn.train import recorded_hyperparameters  # lazily: it imports this module
 
     def settings(payload: dict[str, Any]) -> dict[str, Any]:
-        recorded = {**defaults, **payload["hyperparameters"]}  # older: defaults filled in
+        recorded = recorded_hyperparameters(payload)
         hp = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
         shared = {k: payload[k] for k in SETTINGS if k in payload}
         shared["config"] = load_config(payload["config"]).to_dict()  # older: defaults filled in
@@ -101,7 +99,7 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
 
     first = settings(payloads[0])
     for other in map(settings, payloads[1:]):
-        # a setting one run does not record (an older file, from before it) is not compared
+        # a setting besides the hyperparameters that an older file lacks is not compared
         differs = sorted(key for key in first.keys() & other.keys() if first[key] != other[key])
         if differs:
             key = differs[0]

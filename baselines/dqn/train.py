@@ -313,6 +313,18 @@ class DQNConfig:
         return dataclasses.replace(self, **values)
 
 
+#: What a checkpoint from before a hyperparameter existed was trained with, where that is
+#: not today's default: one process (``overlap`` came later, on by default).
+BEFORE_RECORDED: dict[str, Any] = {"overlap": False}
+
+
+def recorded_hyperparameters(payload: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint's hyperparameters, with those an older file lacks as it was trained:
+    at today's default, or as :data:`BEFORE_RECORDED` says."""
+    defaults = dataclasses.asdict(DQNConfig())
+    return {**defaults, **BEFORE_RECORDED, **payload["hyperparameters"]}
+
+
 class WindowedEnv(ElevatorEnv):
     """The building, but every episode is a window of ``window_s`` seconds of a day, run
     with the env's own window option: the day is drawn as usual, the window starts where a
@@ -760,8 +772,9 @@ def train(
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
-            stack.enter_context(bar)
+            bar = stack.enter_context(
+                tqdm(total=hp.steps, initial=run.step, unit="step", desc=f"dqn {hp.algo}")
+            )
         stack.enter_context(run.learner_process())
         next_eval = (run.step // hp.eval_every + 1) * hp.eval_every
         started = time.perf_counter() - run.wall_s
