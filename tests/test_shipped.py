@@ -161,6 +161,4 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
         trained = load_config(payload["config"]).to_dict()  # older files: defaults filled in
         assert trained == training_config(config, hp).to_dict(), name
         expected = dataclasses.asdict(hp)
-        recorded = recorded_hyperparameters(payload)
-        recorded = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
-        assert recorded == expected, name
+        assert recorded_hyperparameters(payload) == expected, name

@@ -91,8 +91,7 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     from baselines.dqn.train import recorded_hyperparameters  # lazily: it imports this module
 
     def settings(payload: dict[str, Any]) -> dict[str, Any]:
-        recorded = recorded_hyperparameters(payload)
-        hp = {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
+        hp = recorded_hyperparameters(payload)
         shared = {k: payload[k] for k in SETTINGS if k in payload}
         shared["config"] = load_config(payload["config"]).to_dict()  # older: defaults filled in
         return {**flat(shared), **hp, "seed": None}

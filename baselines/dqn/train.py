@@ -319,10 +319,11 @@ BEFORE_RECORDED: dict[str, Any] = {"overlap": False}
 
 
 def recorded_hyperparameters(payload: dict[str, Any]) -> dict[str, Any]:
-    """A checkpoint's hyperparameters, with those an older file lacks as it was trained:
-    at today's default, or as :data:`BEFORE_RECORDED` says."""
-    defaults = dataclasses.asdict(DQNConfig())
-    return {**defaults, **BEFORE_RECORDED, **payload["hyperparameters"]}
+    """A checkpoint's hyperparameters as :class:`DQNConfig` holds them (its lists as
+    tuples), with those an older file lacks as it was trained: at today's default, or as
+    :data:`BEFORE_RECORDED` says."""
+    recorded = {**dataclasses.asdict(DQNConfig()), **BEFORE_RECORDED, **payload["hyperparameters"]}
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in recorded.items()}
 
 
 class WindowedEnv(ElevatorEnv):
