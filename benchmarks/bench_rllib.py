@@ -21,7 +21,8 @@ import egcs
 
 
 def dqn_steps_per_s(config: egcs.Config, steps: int) -> float:
-    from baselines.dqn.train import DQNConfig, train
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import train
 
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()

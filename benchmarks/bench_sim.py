@@ -211,7 +211,8 @@ def main() -> None:
                 flush=True,
             )
 
-    from baselines.dqn.train import PARTS, DQNConfig
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import PARTS
 
     print(f"\negcs train, {args.train_steps} building steps, one run each, its second half:")
     print("building steps per second of the loop, and ms per vector step (one step of")

@@ -11,7 +11,7 @@ passenger) and draws the trade-off (mean wait against kWh) as ``energy_tradeoff.
     python benchmarks/energy_tradeoff.py [--weights 0,1000,4000] [--steps 200000]
                                          [--hp key=value ...] [--out runs/energy_tradeoff]
 
-``--hp`` sets a hyperparameter of every run (``baselines.dqn.train.DQNConfig``), e.g.
+``--hp`` sets a hyperparameter of every run (``baselines.dqn.config.DQNConfig``), e.g.
 ``idle_only_when_quiet=false``.
 """
 
@@ -25,7 +25,8 @@ from datetime import date
 from pathlib import Path
 
 import egcs
-from baselines.dqn.train import DQNConfig, train
+from baselines.dqn.config import DQNConfig
+from baselines.dqn.train import train
 from baselines.evaluate import evaluate, parse_seeds
 from baselines.policy import REFERENCE_POLICIES
 from egcs.config import parse_assignment

@@ -127,7 +127,7 @@ def train(name: str, target: Target, out: Path) -> Path:
     """Train ``target`` into ``out`` (one run folder, or with several seeds one folder per
     seed, ``seed_S``, and their ensemble as ``out/model.pt``)."""
     from baselines.dqn.checkpoint import MODEL, ensemble, load_model, save_atomic
-    from baselines.dqn.train import DQNConfig
+    from baselines.dqn.config import DQNConfig
     from baselines.dqn.train import train as train_dqn
 
     cfg = egcs.load_config(target.config, {**target.settings, **target.training})

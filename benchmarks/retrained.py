@@ -19,7 +19,7 @@ from pathlib import Path
 from learning import TARGETS, target_names
 
 import egcs
-from baselines.dqn.train import DQNConfig
+from baselines.dqn.config import DQNConfig
 from baselines.evaluate import evaluate, parse_seeds
 from egcs.config import fail
 

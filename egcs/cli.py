@@ -201,7 +201,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             f"held-out mean_total_s {done['last_eval']:.1f}; policy rllib:{args.out}"
         )
         return 0
-    from baselines.dqn.train import DQNConfig, train
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import train
 
     given = _overrides(args.hp, "--hp")
     hp = DQNConfig(algo=args.algo, steps=args.steps, seed=args.seed).replace(given)
@@ -265,17 +266,19 @@ def cmd_models(args: argparse.Namespace) -> int:
     from baselines.policy import shipped_models
 
     load_model = checkpoints("models").load_model
+    from baselines.dqn.config import recorded_hyperparameters
+
     for name, path in shipped_models().items():
         payload = load_model(path)
         cfg = load_config(payload["config"])
-        hp = payload["hyperparameters"]
+        hp = recorded_hyperparameters(payload)
         members = payload.get("members")
         if members:
             what = f"ensemble of {len(members)} {payload['algo']} DQNs (seeds "
             what += f"{listed(members, 'seed')}) kept at steps {listed(members, 'step')}"
         else:
             what = f"{payload['algo']} DQN kept at step {payload['step']}"
-        tail = f" weighted by tail_s {hp['tail_s']:g}" if hp.get("tail_s") else ""
+        tail = f" weighted by tail_s {hp['tail_s']:g}" if hp["tail_s"] else ""
         print(
             f"dqn:{name:<26} {what} of {hp['steps']} (best held-out {hp['eval_metric']}), "
             f"on {describe(cfg)}{tail}, hall_sensing {cfg.env.hall_sensing}"
@@ -354,7 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=400_000, help="building steps to train for")
     p.add_argument("--out", required=True, help="run folder for checkpoints and the log")
     p.add_argument("--resume", action="store_true", help="continue from the last checkpoint")
-    assignments(p, "--hp", "override a hyperparameter of baselines.dqn.train.DQNConfig")
+    assignments(p, "--hp", "override a hyperparameter of baselines.dqn.config.DQNConfig")
     p.add_argument(
         "--backend",
         choices=["local", "rllib"],

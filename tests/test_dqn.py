@@ -265,7 +265,8 @@ def test_the_networks_kept_are_scored_by_the_metric_and_the_weighted_worst_waits
     weight, delivered, score
 ):
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
 
     cfg = egcs.load_config("paper", {"traffic.duration_s": 400, "env.end_s": 28200})
     run = Run(cfg, DQNConfig(num_envs=1, hidden=(8,), eval_worst_weight=weight))
@@ -333,7 +334,8 @@ def same_tensors(a, b):
 )
 def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(algo, alpha):
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
 
     short = {"traffic.rate_per_s": 0.05, "traffic.duration_s": 400, "env.end_s": 28200}
     cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform", **short})
@@ -379,7 +381,8 @@ def test_a_held_out_day_without_passengers_is_left_out_of_the_score(tmp_path, ca
     over days 1, 2 is day 1's, and a run whose every held-out day is empty is refused
     before it writes anything."""
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
 
     sparse = {"traffic.rate_per_s": 0.002, "traffic.duration_s": 400, "env.end_s": 28200}
     cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform", **sparse})
@@ -416,7 +419,8 @@ def test_tail_s_weighs_the_training_reward_and_needs_the_waiting_reward(tmp_path
     held-out days are scored on metrics, not rewards); under another reward the run is
     refused before it writes anything."""
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
     from egcs.rewards import TailWeighted
 
     cfg = egcs.load_config("paper", {"env.reward": "waiting"})
@@ -615,7 +619,7 @@ def test_bad_hyperparameters_are_one_line(tmp_path, capsys, hp, message):
 
 
 def test_park_when_covered_without_the_parking_rule_is_refused():
-    from baselines.dqn.train import DQNConfig
+    from baselines.dqn.config import DQNConfig
     from egcs.config import ConfigError
 
     with pytest.raises(ConfigError) as refused:
@@ -638,7 +642,8 @@ def test_tensorboard_logging_or_a_clear_error(tmp_path, capsys):
 
 def test_the_learner_masks_are_the_envs_constrained_masks():
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
     from egcs.masks import constrained_mask
 
     cfg = egcs.load_config("office_4car")  # the legal mask, as bundled
@@ -718,7 +723,8 @@ def test_the_parking_rule_when_covered_lets_a_car_park_only_while_another_heads_
 
 def test_the_learner_sees_the_reward_scaled_once(tmp_path):
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
 
     cfg = egcs.load_config("paper", {"env.reward_scale": 0.5})  # replaced for training
     hp = DQNConfig(num_envs=1, hidden=(8,), buffer_size=100, reward_scale=0.01, window_s=0)
@@ -737,7 +743,8 @@ def test_transitions_carry_the_exactly_discounted_scaled_reward():
     """What reaches the replay: R = Σ γ^τ_i · discounted_reward_i over the steps of a
     decision, from the env's infos (scaled there once, by the learner's reward_scale)."""
     import egcs
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
 
     cfg = egcs.load_config("paper", {"env.reward_scale": 0.5, "building.cars": 2})
     hp = DQNConfig(num_envs=1, hidden=(8,), buffer_size=1000, window_s=0, gamma=0.9)
@@ -833,8 +840,9 @@ def test_the_dispatcher_network_assigns_and_explores_by_etd():
     follows its guide takes etd's car."""
     import egcs
     from baselines import make_policy, run_episode
+    from baselines.dqn.config import DQNConfig
     from baselines.dqn.policy import DQNPolicy
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.train import Run
     from egcs.assign import etd
 
     cfg = egcs.load_config("up_peak_dcs", {"env.assigner": "agent", "traffic.duration_s": 600.0})
@@ -945,8 +953,9 @@ def test_a_learned_guide_plays_an_earlier_runs_policy_on_the_cars_observations(t
     """With ``--hp guide=dqn:RUN`` an exploring car that follows its guide takes what the
     earlier run's greedy policy takes on the building's own observations."""
     import egcs
+    from baselines.dqn.config import DQNConfig
     from baselines.dqn.policy import DQNPolicy
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.train import Run
     from egcs.config import parse_assignment
 
     first = tmp_path / "first"
@@ -991,8 +1000,9 @@ def test_a_lookahead_guide_chooses_within_the_learners_masks():
     """With ``lookahead_s``, an exploring car that follows its guide takes the guide's
     choice among the actions the learner's own mask (the parking rule included) allows."""
     import egcs
+    from baselines.dqn.config import DQNConfig
     from baselines.dqn.lookahead import LookaheadGuide
-    from baselines.dqn.train import DQNConfig, Run
+    from baselines.dqn.train import Run
 
     cfg = egcs.load_config("office_4car")
     hp = DQNConfig(num_envs=2, hidden=(8,), buffer_size=10, guide_share=1.0, lookahead_s=60.0)

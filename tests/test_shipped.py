@@ -4,6 +4,8 @@ building, each loads from the package, fits the building it names and dispatches
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -55,6 +57,21 @@ def test_a_shipped_model_runs_from_the_command_line(capsys):
     assert main(["simulate", "--config", "paper", "--policy", "dqn:paper", "--json"]) == 0
     metrics = json.loads(capsys.readouterr().out)
     assert metrics["delivered"] == metrics["passengers"] > 0
+
+
+def test_commands_that_read_shipped_models_do_not_import_the_trainer(tmp_path):
+    """``dqn:NAME``, ``egcs models`` and ``egcs ensemble`` (which compares the runs'
+    ``recorded_hyperparameters``, here of two buildings) read checkpoints through
+    ``baselines.dqn.config``, never the training loop and SuperSuit."""
+    runs = [str(SHIPPED["paper"]), str(SHIPPED["heavy_day"])]
+    code = (
+        "import sys; from egcs.cli import main; "
+        "main(['simulate', '--config', 'paper', '--policy', 'dqn:paper']); main(['models']); "
+        f"assert main(['ensemble', *{runs!r}, '--out', {str(tmp_path / 'x.pt')!r}]) == 2; "
+        "print('baselines.dqn.train' in sys.modules, 'supersuit' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "False False"
 
 
 def test_models_lists_every_shipped_model(capsys):
@@ -147,7 +164,8 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     as it was trained, ``recorded_hyperparameters``)."""
     import dataclasses
 
-    from baselines.dqn.train import DQNConfig, recorded_hyperparameters, training_config
+    from baselines.dqn.config import DQNConfig, recorded_hyperparameters
+    from baselines.dqn.train import training_config
 
     learning = learning_module()
     assert set(learning.TARGETS) == set(SHIPPED)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from baselines.dqn.config import recorded_hyperparameters
 from egcs.config import ConfigError, fail, load_config
 
 FORMAT = "egcs-dqn/2"  # model.pt
@@ -87,8 +88,6 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     was trained: ``recorded_hyperparameters``) are one :class:`ConfigError` line."""
     if len(payloads) < 2:
         raise fail("ensemble", "needs two runs or more", len(payloads))
-
-    from baselines.dqn.train import recorded_hyperparameters  # lazily: it imports this module
 
     def settings(payload: dict[str, Any]) -> dict[str, Any]:
         hp = recorded_hyperparameters(payload)

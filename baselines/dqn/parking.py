@@ -53,12 +53,13 @@ class QuietParking:
     def of(
         cls, hyperparameters: Mapping[str, Any], layout: Sequence[str], floors: int
     ) -> QuietParking | None:
-        """The rule a learner trained with ``hyperparameters`` (``DQNConfig``'s fields, as
-        a checkpoint records them) plays by, or None: off, or no car is learned."""
+        """The rule a learner trained with ``hyperparameters`` (all of ``DQNConfig``'s
+        fields: ``recorded_hyperparameters`` of a checkpoint) plays by, or None: off, or
+        no car is learned."""
         hp = hyperparameters
-        if not hp["idle_only_when_quiet"] or hp.get("cars"):
+        if not hp["idle_only_when_quiet"] or hp["cars"]:
             return None
-        return cls(layout, floors, hp.get("park_when_covered", False))  # older files: off
+        return cls(layout, floors, hp["park_when_covered"])
 
     def __call__(self, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
         """``masks`` (bool, one row per observation) without IDLE for an empty car at rest

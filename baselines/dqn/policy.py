@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from baselines.dqn.checkpoint import load_model
+from baselines.dqn.config import recorded_hyperparameters
 from baselines.dqn.network import MeanQ, QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
 from baselines.fit import check_fits
@@ -73,8 +74,8 @@ class DQNPolicy:
         agent = DISPATCHER if cars is not None else env.possible_agents[0]
         space = env.observation_space(agent)["observation"]
         networks = build_networks(payload, space, env.action_space(agent).n)
-        hp, layout = payload["hyperparameters"], payload["layout"]
-        parking = QuietParking.of(hp, layout, config.building.floors)
+        hp = recorded_hyperparameters(payload)
+        parking = QuietParking.of(hp, payload["layout"], config.building.floors)
         return cls(env, networks, parking, cars)
 
     def reset(self, seed: int | None = None) -> None:
