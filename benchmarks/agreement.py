@@ -9,6 +9,8 @@ DQN's parking rule). A learned dispatcher that is a near copy of a heuristic sho
 here as a handful of disagreements a day.
 
     python benchmarks/agreement.py --config paper --policy dqn:paper --reference collective
+    python benchmarks/agreement.py --config crites_barto --set env.hall_sensing=buttons \
+        --policy dqn:crites_barto_buttons --reference eta
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import egcs
 from baselines import make_policy, run_episode
 from baselines.evaluate import parse_seeds
 from baselines.policy import check_policy_name, config_for
+from egcs.config import parse_assignment
 from egcs.sim import Action, Phase
 
 
@@ -58,16 +61,19 @@ class Compared:
         return chosen
 
 
-def agreement(config: str, policy: str, reference: str, seeds: list[int]) -> None:
+def agreement(
+    config: str, policy: str, reference: str, seeds: list[int], sets: dict[str, object]
+) -> None:
     for name in (policy, reference):
         check_policy_name(name)
-    cfg = config_for(policy, egcs.load_config(config))
+    cfg = config_for(policy, egcs.load_config(config, sets))
     env = egcs.parallel_env(cfg)
     seen = Compared(env, make_policy(policy, env, seeds[0]), make_policy(reference, env, seeds[0]))
     for seed in seeds:
         run_episode(env, seen, seed)
     total, apart = sum(seen.states.values()), sum(seen.differ.values())
-    print(f"{config}, seeds {seeds[0]}..{seeds[-1]}: {policy} against {reference}")
+    changed = "".join(f" {k}={v}" for k, v in sets.items())
+    print(f"{config}{changed}, seeds {seeds[0]}..{seeds[-1]}: {policy} against {reference}")
     print(f"{seen.decisions} decisions, {total} with a choice of actions in the env's mask")
     print(f"{apart} of those {total} differ ({100 * apart / max(1, total):.2f} %)")
     print(f"{'car':<16} {'choices':>9} {'differ':>7}")
@@ -84,9 +90,11 @@ def main() -> None:
     parser.add_argument("--policy", default="dqn:paper")
     parser.add_argument("--reference", default="collective")
     parser.add_argument("--seeds", default="0:1")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = parser.parse_args()
     try:
-        agreement(args.config, args.policy, args.reference, parse_seeds(args.seeds))
+        sets = dict(parse_assignment(a, "--set") for a in args.set)
+        agreement(args.config, args.policy, args.reference, parse_seeds(args.seeds), sets)
     except egcs.ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
 
