@@ -51,8 +51,8 @@ TABLE = (
 SCALED = tuple(key for key, _ in TABLE if key.endswith("_s"))
 
 
-def parse_seeds(text: str) -> list[int]:
-    """``0:10`` is seeds 0..9; ``3,5,8`` a list; ``7`` one seed."""
+def parse_seeds(text: str, field: str = "--seeds") -> list[int]:
+    """``0:10`` is seeds 0..9; ``3,5,8`` a list; ``7`` one seed. Errors name ``field``."""
     try:
         if ":" in text:
             lo, hi = (int(x) for x in text.split(":"))
@@ -60,9 +60,9 @@ def parse_seeds(text: str) -> list[int]:
         else:
             seeds = [int(x) for x in text.split(",")]
     except ValueError:
-        raise fail("--seeds", "must look like 0:10 or 3,5,8", text) from None
+        raise fail(field, "must look like 0:10 or 3,5,8", text) from None
     if not seeds:
-        raise fail("--seeds", "the range holds no seed", text)
+        raise fail(field, "the range holds no seed", text)
     return seeds
 
 

@@ -61,16 +61,22 @@ class Compared:
         return chosen
 
 
+def compared(cfg: egcs.Config, policy: str, reference: str, seeds: list[int]) -> Compared:
+    """``policy``'s days ``seeds`` on ``cfg`` (as it plays it, ``config_for``), with what
+    ``reference`` would have done at each of its decisions."""
+    env = egcs.parallel_env(config_for(policy, cfg))
+    seen = Compared(env, make_policy(policy, env, seeds[0]), make_policy(reference, env, seeds[0]))
+    for seed in seeds:
+        run_episode(env, seen, seed)
+    return seen
+
+
 def agreement(
     config: str, policy: str, reference: str, seeds: list[int], sets: dict[str, object]
 ) -> None:
     for name in (policy, reference):
         check_policy_name(name)
-    cfg = config_for(policy, egcs.load_config(config, sets))
-    env = egcs.parallel_env(cfg)
-    seen = Compared(env, make_policy(policy, env, seeds[0]), make_policy(reference, env, seeds[0]))
-    for seed in seeds:
-        run_episode(env, seen, seed)
+    seen = compared(egcs.load_config(config, sets), policy, reference, seeds)
     total, apart = sum(seen.states.values()), sum(seen.differ.values())
     changed = "".join(f" {k}={v}" for k, v in sets.items())
     print(f"{config}{changed}, seeds {seeds[0]}..{seeds[-1]}: {policy} against {reference}")

@@ -3,7 +3,8 @@
 For each target (``benchmarks/learning.py``'s ``TARGETS``) it compares the shipped model
 ``dqn:NAME`` (compact: ``baselines.dqn.checkpoint.compact``) with a reference copy of it,
 ``REFERENCE/NAME/model.pt`` (a run folder of ``learning.py --train --out REFERENCE``: the
-same networks in float32) or ``REFERENCE/NAME.pt`` (an earlier shipped file). It prints
+same networks in float32) or ``REFERENCE/NAME.pt`` (an earlier shipped file), which must
+hold the networks the shipped file compacts (else one error line). It prints
 both files' sizes; on the days ``--agree-seeds``, at every decision with a choice of
 actions in the shipped model's own play, how often the reference would decide otherwise
 (``agreement.py``); and on the days ``--seeds`` (the validation days 900-929 by default,
@@ -19,15 +20,15 @@ import argparse
 import platform
 from pathlib import Path
 
-from agreement import Compared
+import torch
+from agreement import compared
 from learning import TARGETS, target_names
 from retrained import metric_of
 
 import egcs
-from baselines import make_policy, run_episode
-from baselines.dqn.checkpoint import model_file
+from baselines.dqn.checkpoint import compact, load_model, model_file
 from baselines.evaluate import evaluate, parse_seeds
-from baselines.policy import checkpoint_path, config_for
+from baselines.policy import check_policy_name, checkpoint_path
 from egcs.config import fail
 
 
@@ -37,14 +38,15 @@ def reference_file(folder: Path, name: str) -> Path:
     return model_file(run) if run.is_dir() else folder / f"{name}.pt"
 
 
-def differ(cfg: egcs.Config, shipped: str, reference: str, seeds: list[int]) -> tuple[int, int]:
-    """Decisions with a choice in ``shipped``'s play of ``seeds``, and those of them where
-    ``reference`` would have decided otherwise."""
-    env = egcs.parallel_env(config_for(shipped, cfg))
-    seen = Compared(env, make_policy(shipped, env, seeds[0]), make_policy(reference, env, seeds[0]))
-    for seed in seeds:
-        run_episode(env, seen, seed)
-    return sum(seen.states.values()), sum(seen.differ.values())
+def same_networks(shipped: dict, reference: dict) -> bool:
+    """Whether ``shipped`` is ``reference`` compacted: the same kept networks."""
+    pairs = zip(shipped["networks"], compact(reference)["networks"], strict=False)
+    return (
+        len(shipped["networks"]) == len(reference["networks"])
+        and shipped.get("members") == reference.get("members")
+        and shipped["step"] == reference["step"]
+        and all(a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a) for a, b in pairs)
+    )
 
 
 def main() -> None:
@@ -57,19 +59,25 @@ def main() -> None:
     args = parser.parse_args()
     try:
         names = target_names(args.targets)
+        agree_seeds = parse_seeds(args.agree_seeds, "--agree-seeds")
+        seeds = parse_seeds(args.seeds)
         references = {name: reference_file(Path(args.reference), name) for name in names}
-        for path in references.values():
+        for name, path in references.items():
             if not path.is_file():
                 raise fail("--reference", f"no {path.name} in a run folder or as a file", str(path))
+            if not same_networks(load_model(checkpoint_path(f"dqn:{name}")), load_model(path)):
+                raise fail("--reference", f"holds other networks than dqn:{name}", str(path))
+            target = TARGETS[name]
+            check_policy_name(f"dqn:{path}", egcs.load_config(target.config, target.settings))
     except egcs.ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
-    agree_seeds, seeds = parse_seeds(args.agree_seeds), parse_seeds(args.seeds)
     print(
         f"{platform.machine()}, Python {platform.python_version()}, egcs compiled: {egcs.compiled}"
     )
     print(
-        f"decisions with a choice on days {args.agree_seeds}, and where the reference "
-        f"differs; means over days {args.seeds} of the target's metric and the worst wait"
+        f"decisions with a choice on days {agree_seeds[0]}-{agree_seeds[-1]}, and those where "
+        f"the reference differs; means over days {seeds[0]}-{seeds[-1]} of the target's "
+        f"metric and of each day's worst wait"
     )
     print(
         f"{'target':26} {'metric':22} {'file':9} {'bytes':>9} {'choices':>8} {'differ':>7} "
@@ -79,7 +87,8 @@ def main() -> None:
         target, metric = TARGETS[name], metric_of(name)
         cfg = egcs.load_config(target.config, target.settings)
         shipped, reference = f"dqn:{name}", f"dqn:{references[name]}"
-        choices, apart = differ(cfg, shipped, reference, agree_seeds)
+        seen = compared(cfg, shipped, reference, agree_seeds)
+        choices, apart = sum(seen.states.values()), sum(seen.differ.values())
         policies = [shipped, reference]
         results, _ = evaluate(cfg, policies, seeds, workers=args.workers, progress=False)
         for label, policy in (("shipped", shipped), ("reference", reference)):

@@ -263,11 +263,10 @@ def listed(members: list[dict[str, int]], key: str) -> str:
 
 
 def cmd_models(args: argparse.Namespace) -> int:
+    from baselines.dqn.config import recorded_hyperparameters
     from baselines.policy import shipped_models
 
     load_model = checkpoints("models").load_model
-    from baselines.dqn.config import recorded_hyperparameters
-
     for name, path in shipped_models().items():
         payload = load_model(path)
         cfg = load_config(payload["config"])

@@ -516,11 +516,22 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     )
 
 
+def test_a_compact_zero_row_stays_zero():
+    from baselines.dqn.checkpoint import SCALE, compact, expanded
+
+    weight = torch.tensor([[0.0, 0.0], [0.5, -1.0]])
+    (state,) = compact({"networks": [{"head.weight": weight}]})["networks"]
+    assert state["head.weight"].tolist() == [[0, 0], [64, -127]]
+    assert torch.equal(state["head.weight" + SCALE], torch.tensor([[1.0], [1.0 / 127]]))
+    assert expanded(state)["head.weight"][0].tolist() == [0.0, 0.0]
+
+
 def test_a_compact_model_plays_its_weights_rounded_to_int8_per_row(tmp_path):
     """What ``make models`` ships: weight matrices as int8 with a float32 scale per row
     (the row's largest magnitude at 127), biases in float16, the input scaling as it
     was, about a quarter of the bytes; compacting again changes nothing; loaded, its
-    networks are the run's with each weight rounded to its row's step."""
+    networks are the run's with each weight rounded to half precision, then to its row's
+    step, as its half-precision copy (how models shipped before) compacts too."""
     import egcs
     from baselines.dqn.checkpoint import SCALE, compact, expanded, load_model, save_atomic
     from baselines.dqn.policy import DQNPolicy
@@ -539,7 +550,7 @@ def test_a_compact_model_plays_its_weights_rounded_to_int8_per_row(tmp_path):
     for key, value in state.items():
         small = small_state[key]
         if key in matrices:
-            scale = small_state[key + SCALE]
+            scale, value = small_state[key + SCALE], value.half().float()
             assert small.dtype == torch.int8 and small.abs().amax(dim=1).eq(127).all()
             assert torch.equal(scale, value.abs().amax(dim=1, keepdim=True) / 127)
             assert torch.equal(small, torch.round(value / scale).to(torch.int8))
@@ -549,11 +560,14 @@ def test_a_compact_model_plays_its_weights_rounded_to_int8_per_row(tmp_path):
             assert small.dtype == torch.float32 and torch.equal(small, value)
     again = compact(load_model(out))["networks"][0]
     assert all(torch.equal(again[k], small_state[k]) for k in small_state)
+    half = {k: v.half() if k in matrices else v for k, v in state.items()}
+    from_half = compact({**full, "networks": [half]})["networks"][0]  # as shipped before
+    assert all(torch.equal(from_half[k], small_state[k]) for k in small_state)
     restored = expanded(small_state)
     assert restored.keys() == state.keys()
-    for key in matrices:
+    for key in matrices:  # half a step, and half precision's rounding of up to 127 steps
         step = small_state[key + SCALE]
-        assert ((restored[key] - state[key]).abs() <= step / 2 + 1e-7).all()
+        assert ((restored[key] - state[key]).abs() <= step * (0.5 + 127 / 2048)).all()
     small = egcs.load_config("paper", dict(map(parse_assignment, SMALL[3::2])))
     env = egcs.parallel_env(config_for(f"dqn:{run}", small))
     (q_full,), (q_small,) = (DQNPolicy.load(path, env).networks for path in (run, out))

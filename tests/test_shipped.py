@@ -51,6 +51,7 @@ def test_a_shipped_model_is_stored_compact(name):
     for state, again in zip(payload["networks"], compact(payload)["networks"], strict=True):
         assert state.keys() == again.keys(), name
         assert any(v.dtype == torch.int8 for v in state.values()), name
+        assert state["low"].dtype == state["span"].dtype == torch.float32, name
         for key, value in state.items():
             assert value.dtype == again[key].dtype and torch.equal(value, again[key]), (name, key)
 
@@ -73,6 +74,7 @@ def test_commands_that_read_shipped_models_do_not_import_the_trainer(tmp_path):
         "print('baselines.dqn.train' in sys.modules, 'supersuit' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "False False"
 
 

@@ -121,8 +121,10 @@ def compact(payload: dict[str, Any]) -> dict[str, Any]:
     """``payload`` as the package ships it: each network's weight matrices as int8 with
     one float32 scale per row (a weight is its int8 times its row's scale, the row's
     largest magnitude at ±127: a quarter of float32's bytes), its biases in half
-    precision, its input scaling (``low``, ``span``) as it was. A compact payload comes
-    out as it went in."""
+    precision, its input scaling (``low``, ``span``) as it was. The weights are rounded
+    to half precision first, as the models shipped before int8 were stored, so that a run
+    and its half-precision copy compact to the same bytes. A compact payload comes out as
+    it went in."""
 
     def small(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         out = {}
@@ -130,9 +132,9 @@ def compact(payload: dict[str, Any]) -> dict[str, Any]:
             if key.endswith(SCALE) or key + SCALE in state:  # compact already
                 out[key] = value
             elif key.endswith("weight") and value.dim() == 2:
-                value = value.float()
+                value = value.half().float()
                 largest = value.abs().amax(dim=1, keepdim=True)
-                scale = largest.clamp_min(torch.finfo(torch.float32).tiny) / 127
+                scale = torch.where(largest > 0, largest / 127, 1.0)  # a zero row: any
                 out[key] = torch.round(value / scale).to(torch.int8)
                 out[key + SCALE] = scale
             else:
