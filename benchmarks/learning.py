@@ -7,7 +7,7 @@ on seeds 0..9, which training never draws (training days come from seeds >= 1000
 prints one table per target: the README's learning table. ``--train`` first trains every
 target from scratch into ``--out`` (timed; a target of several seeds as ``NAME/seed_S``
 folders and their ensemble ``NAME/model.pt``) and evaluates those; ``--ship`` then copies
-each model into the package compacted (int8 weight matrices, ``make models``).
+each model into the package, its weights in half precision (``make models``).
 
     python benchmarks/learning.py [--targets paper,office_4car] [--train [--ship]]
 """
@@ -145,9 +145,8 @@ def train(name: str, target: Target, out: Path) -> Path:
 
 
 def ship(run: Path, name: str) -> None:
-    """Copy the model of ``run`` into the package as ``dqn:name``, compacted
-    (``checkpoint.compact``: int8 weight matrices, so that the shipped models are a few
-    MB in all)."""
+    """Copy the model of ``run`` into the package as ``dqn:name``, compacted (float16
+    weights: the shipped models are a few MB in all)."""
     from baselines.dqn.checkpoint import compact, load_model, save_atomic
 
     SHIPPED_MODELS.mkdir(parents=True, exist_ok=True)

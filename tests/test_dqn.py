@@ -516,24 +516,12 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     )
 
 
-def test_a_compact_zero_row_stays_zero():
-    from baselines.dqn.checkpoint import SCALE, compact, expanded
-
-    weight = torch.tensor([[0.0, 0.0], [0.5, -1.0]])
-    (state,) = compact({"networks": [{"head.weight": weight}]})["networks"]
-    assert state["head.weight"].tolist() == [[0, 0], [64, -127]]
-    assert torch.equal(state["head.weight" + SCALE], torch.tensor([[1.0], [1.0 / 127]]))
-    assert expanded(state)["head.weight"][0].tolist() == [0.0, 0.0]
-
-
-def test_a_compact_model_plays_its_weights_rounded_to_int8_per_row(tmp_path):
-    """What ``make models`` ships: weight matrices as int8 with a float32 scale per row
-    (the row's largest magnitude at 127), biases in float16, the input scaling as it
-    was, about a quarter of the bytes; compacting again changes nothing; loaded, its
-    networks are the run's with each weight rounded to half precision, then to its row's
-    step, as its half-precision copy (how models shipped before) compacts too."""
+def test_a_compact_model_plays_its_weights_rounded_to_half_precision(tmp_path):
+    """What ``make models`` ships: weights and biases in float16, about half the bytes,
+    the input scaling as it was; loaded, its networks are the run's with each weight
+    rounded to the nearest float16."""
     import egcs
-    from baselines.dqn.checkpoint import SCALE, compact, expanded, load_model, save_atomic
+    from baselines.dqn.checkpoint import compact, halved, load_model, save_atomic
     from baselines.dqn.policy import DQNPolicy
     from baselines.policy import config_for
     from egcs.config import parse_assignment
@@ -542,41 +530,23 @@ def test_a_compact_model_plays_its_weights_rounded_to_int8_per_row(tmp_path):
     assert train(run, "shared", 200, "--hp", "hidden=[256,256]") == 0
     full = load_model(run)
     save_atomic(compact(full), out)
-    assert out.stat().st_size < 0.3 * (run / "model.pt").stat().st_size
-    (state,), (small_state,) = full["networks"], load_model(out)["networks"]
-    matrices = {k for k, v in state.items() if k.endswith("weight") and v.dim() == 2}
-    assert len(matrices) == 4  # two hidden layers, the advantage and the value heads
-    assert small_state.keys() == state.keys() | {k + SCALE for k in matrices}
-    for key, value in state.items():
-        small = small_state[key]
-        if key in matrices:
-            scale, value = small_state[key + SCALE], value.half().float()
-            assert small.dtype == torch.int8 and small.abs().amax(dim=1).eq(127).all()
-            assert torch.equal(scale, value.abs().amax(dim=1, keepdim=True) / 127)
-            assert torch.equal(small, torch.round(value / scale).to(torch.int8))
-        elif key.endswith("bias"):
-            assert small.dtype == torch.float16 and torch.equal(small, value.half())
+    assert out.stat().st_size < 0.6 * (run / "model.pt").stat().st_size
+    (state,), (halved_state,) = full["networks"], load_model(out)["networks"]
+    assert halved_state.keys() == state.keys()
+    for key, value in halved_state.items():
+        if halved(key):
+            assert value.dtype == torch.float16 and torch.equal(value, state[key].half())
         else:  # low, span
-            assert small.dtype == torch.float32 and torch.equal(small, value)
-    again = compact(load_model(out))["networks"][0]
-    assert all(torch.equal(again[k], small_state[k]) for k in small_state)
-    half = {k: v.half() if k in matrices else v for k, v in state.items()}
-    from_half = compact({**full, "networks": [half]})["networks"][0]  # as shipped before
-    assert all(torch.equal(from_half[k], small_state[k]) for k in small_state)
-    restored = expanded(small_state)
-    assert restored.keys() == state.keys()
-    for key in matrices:  # half a step, and half precision's rounding of up to 127 steps
-        step = small_state[key + SCALE]
-        assert ((restored[key] - state[key]).abs() <= step * (0.5 + 127 / 2048)).all()
+            assert value.dtype == torch.float32 and torch.equal(value, state[key])
     small = egcs.load_config("paper", dict(map(parse_assignment, SMALL[3::2])))
     env = egcs.parallel_env(config_for(f"dqn:{run}", small))
-    (q_full,), (q_small,) = (DQNPolicy.load(path, env).networks for path in (run, out))
-    assert all(p.dtype == torch.float32 for p in q_small.parameters())
+    (q_full,), (q_half,) = (DQNPolicy.load(path, env).networks for path in (run, out))
+    assert all(p.dtype == torch.float32 for p in q_half.parameters())
     space = env.observation_space(env.possible_agents[0])["observation"]
     space.seed(0)
     x = torch.as_tensor(np.stack([space.sample() for _ in range(5)]))
-    assert torch.allclose(q_small(x), q_full(x), rtol=1e-2, atol=1e-3)
-    assert not torch.equal(q_small(x), q_full(x))  # rounded, not the same weights
+    assert torch.allclose(q_half(x), q_full(x), rtol=1e-2, atol=1e-3)
+    assert not torch.equal(q_half(x), q_full(x))  # rounded, not the same weights
 
 
 def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):

@@ -10,7 +10,7 @@ import sys
 import pytest
 import torch
 
-from baselines.dqn.checkpoint import compact, expanded, load_model, member
+from baselines.dqn.checkpoint import halved, load_model, member
 from baselines.policy import check_policy_name, config_for, make_policy, run_episode, shipped_models
 from egcs.cli import main
 from egcs.config import ConfigError, bundled_configs, load_config
@@ -46,14 +46,11 @@ def test_a_shipped_model_dispatches_the_busiest_hour_of_its_building(name):
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_a_shipped_model_is_stored_compact(name):
-    """As ``make models`` ships them (``checkpoint.compact``): compacting changes nothing."""
-    payload = load_model(SHIPPED[name])
-    for state, again in zip(payload["networks"], compact(payload)["networks"], strict=True):
-        assert state.keys() == again.keys(), name
-        assert any(v.dtype == torch.int8 for v in state.values()), name
-        assert state["low"].dtype == state["span"].dtype == torch.float32, name
+    """As ``make models`` ships them: weights and biases in half precision, the input
+    scaling in full (``checkpoint.compact``)."""
+    for state in load_model(SHIPPED[name])["networks"]:
         for key, value in state.items():
-            assert value.dtype == again[key].dtype and torch.equal(value, again[key]), (name, key)
+            assert value.dtype == (torch.float16 if halved(key) else torch.float32), (name, key)
 
 
 def test_a_shipped_model_runs_from_the_command_line(capsys):
@@ -146,19 +143,19 @@ def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_pat
 def test_shipping_a_run_stores_its_model_compact(tmp_path, monkeypatch):
     """``learning.py --ship`` (``ship``) saves a run's full-precision model into the
     package compacted."""
-    from baselines.dqn.checkpoint import save_atomic
+    from baselines.dqn.checkpoint import compact, save_atomic
 
     learning = learning_module()
     monkeypatch.setattr(learning, "SHIPPED_MODELS", tmp_path / "models")
     source = load_model(SHIPPED["paper"])
-    full = [expanded(state) for state in source["networks"]]
+    full = [{k: v.float() for k, v in state.items()} for state in source["networks"]]
     save_atomic({**source, "networks": full}, tmp_path / "model.pt")  # a run folder
     learning.ship(tmp_path, "copy")
     shipped = load_model(tmp_path / "models" / "copy.pt")
     expected = compact({**source, "networks": full})
     for a, b in zip(shipped["networks"], expected["networks"], strict=True):
         assert all(torch.equal(a[k], b[k]) and a[k].dtype == b[k].dtype for k in b)
-    assert any(v.dtype == torch.int8 for v in shipped["networks"][0].values())
+    assert any(v.dtype == torch.float16 for v in shipped["networks"][0].values())
 
 
 def test_make_models_trains_each_shipped_model_with_its_recorded_settings():

@@ -113,44 +113,21 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     return {**payloads[0], "members": members, "networks": networks, "versions": versions()}
 
 
-#: The suffix of a compact network's per-row scale of a weight matrix (``compact``).
-SCALE = "_scale"
+def halved(key: str) -> bool:
+    """Whether :func:`compact` stores a network's ``key`` in half precision: its weights
+    and biases, not its input scaling (``low``, ``span``)."""
+    return key.endswith(("weight", "bias"))
 
 
 def compact(payload: dict[str, Any]) -> dict[str, Any]:
-    """``payload`` as the package ships it: each network's weight matrices as int8 with
-    one float32 scale per row (a weight is its int8 times its row's scale, the row's
-    largest magnitude at ±127: a quarter of float32's bytes), its biases in half
-    precision, its input scaling (``low``, ``span``) as it was. The weights are rounded
-    to half precision first, as the models shipped before int8 were stored, so that a run
-    and its half-precision copy compact to the same bytes. A compact payload comes out as
-    it went in."""
+    """``payload`` as the package ships it: its networks' weights and biases in half
+    precision (float16, half the bytes; ``load_state_dict`` reads them into float32
+    networks), the input scaling as it was."""
 
-    def small(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        out = {}
-        for key, value in state.items():
-            if key.endswith(SCALE) or key + SCALE in state:  # compact already
-                out[key] = value
-            elif key.endswith("weight") and value.dim() == 2:
-                value = value.half().float()
-                largest = value.abs().amax(dim=1, keepdim=True)
-                scale = torch.where(largest > 0, largest / 127, 1.0)  # a zero row: any
-                out[key] = torch.round(value / scale).to(torch.int8)
-                out[key + SCALE] = scale
-            else:
-                out[key] = value.half() if key.endswith("bias") else value
-        return out
+    def half(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        return {k: v.half() if halved(k) else v for k, v in state.items()}
 
-    return {**payload, "networks": [small(state) for state in payload["networks"]]}
-
-
-def expanded(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """A network's state, full or ``compact``, as its float32 ``state_dict``."""
-    return {
-        key: value.float() * state[key + SCALE] if key + SCALE in state else value.float()
-        for key, value in state.items()
-        if not key.endswith(SCALE)
-    }
+    return {**payload, "networks": [half(state) for state in payload["networks"]]}
 
 
 def member(payload: dict[str, Any]) -> dict[str, int]:

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from baselines.dqn.checkpoint import expanded, load_model
+from baselines.dqn.checkpoint import load_model
 from baselines.dqn.config import recorded_hyperparameters
 from baselines.dqn.network import MeanQ, QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
@@ -31,7 +31,7 @@ def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[nn.Mo
     nets = []
     for state in payload["networks"]:
         net = QNetwork(space.low, space.high, n_actions, tuple(hp["hidden"]), hp["dueling"])
-        net.load_state_dict(expanded(state))
+        net.load_state_dict(state)
         net.eval()
         nets.append(net)
     k = len(payload.get("members", ()))  # 0: not an ensemble
