@@ -40,12 +40,18 @@ def reference_file(folder: Path, name: str) -> Path:
 
 def same_networks(shipped: dict, reference: dict) -> bool:
     """Whether ``shipped`` is ``reference`` compacted: the same kept networks."""
-    pairs = zip(shipped["networks"], compact(reference)["networks"], strict=False)
+    kept = (shipped.get("members"), shipped["step"]) == (
+        reference.get("members"),
+        reference["step"],
+    )
+    ours, theirs = shipped["networks"], compact(reference)["networks"]
     return (
-        len(shipped["networks"]) == len(reference["networks"])
-        and shipped.get("members") == reference.get("members")
-        and shipped["step"] == reference["step"]
-        and all(a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a) for a, b in pairs)
+        kept
+        and len(ours) == len(theirs)
+        and all(
+            a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+            for a, b in zip(ours, theirs, strict=True)
+        )
     )
 
 
@@ -62,13 +68,13 @@ def main() -> None:
         agree_seeds = parse_seeds(args.agree_seeds, "--agree-seeds")
         seeds = parse_seeds(args.seeds)
         references = {name: reference_file(Path(args.reference), name) for name in names}
+        buildings = {name: TARGETS[name].building() for name in names}
         for name, path in references.items():
             if not path.is_file():
                 raise fail("--reference", f"no {path.name} in a run folder or as a file", str(path))
             if not same_networks(load_model(checkpoint_path(f"dqn:{name}")), load_model(path)):
                 raise fail("--reference", f"holds other networks than dqn:{name}", str(path))
-            target = TARGETS[name]
-            check_policy_name(f"dqn:{path}", egcs.load_config(target.config, target.settings))
+            check_policy_name(f"dqn:{path}", buildings[name])
     except egcs.ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
     print(
@@ -84,8 +90,7 @@ def main() -> None:
         f"{'metric':>9} {'max wait s':>11}"
     )
     for name in names:
-        target, metric = TARGETS[name], metric_of(name)
-        cfg = egcs.load_config(target.config, target.settings)
+        cfg, metric = buildings[name], metric_of(name)
         shipped, reference = f"dqn:{name}", f"dqn:{references[name]}"
         seen = compared(cfg, shipped, reference, agree_seeds)
         choices, apart = sum(seen.states.values()), sum(seen.differ.values())

@@ -39,6 +39,10 @@ class Target:
     hp: dict[str, Any] = field(default_factory=dict)  # DQNConfig overrides
     seeds: tuple[int, ...] = (0,)  # training seeds (not in hp); several: their runs' ensemble
 
+    def building(self) -> egcs.Config:
+        """The building its model is evaluated on (``settings``, without ``training``)."""
+        return egcs.load_config(self.config, self.settings)
+
 
 #: The shipped models, by name. Groups train on hall waiting (``env.reward=waiting``):
 #: boarding then pays at once, where the system reward pays only at the far end of the
@@ -101,8 +105,9 @@ def main() -> None:
             if args.ship:
                 ship(Path(args.out) / name, name)
                 policy = f"dqn:{name}"
-        cfg = egcs.load_config(target.config, target.settings)
-        results, _ = evaluate(cfg, [*REFERENCE_POLICIES, policy], seeds, progress=False)
+        results, _ = evaluate(
+            target.building(), [*REFERENCE_POLICIES, policy], seeds, progress=False
+        )
         print(format_table(results))
         print()
 

@@ -57,8 +57,7 @@ def main() -> None:
     width = max([36, *map(len, retrained_of.values())])  # the policy column fits every name
     print(f"{'target':26} {'metric':22} {'policy':{width}} {'metric':>10} {'max wait s':>11}")
     for name in names:
-        target, metric = TARGETS[name], metric_of(name)
-        cfg = egcs.load_config(target.config, target.settings)
+        cfg, metric = TARGETS[name].building(), metric_of(name)
         shipped, retrained = f"dqn:{name}", retrained_of[name]
         policies = [*RULES, shipped, retrained]
         results, _ = evaluate(cfg, policies, seeds, workers=args.workers, progress=False)
