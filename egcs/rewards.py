@@ -14,6 +14,8 @@ step added, times ``env.reward_scale``:
 - :func:`tail_weighted` (a :class:`Cost` to pass as ``reward``, not a config name):
   ``waiting`` plus ``squared_waiting`` / (2 × tail_s), between the two: a passenger who
   has waited w seconds costs 1 + w / tail_s person-seconds per second.
+- :func:`with_riding` (also a :class:`Cost`): a cost plus ``weight`` × the riders'
+  person-seconds, between ``waiting`` (0) and ``system`` (1).
 
 The named rewards also know their cost discounted within a step
 (:meth:`egcs.sim.Simulator.discount_from`), which the env reports as
@@ -108,4 +110,41 @@ def tail_weighted(tail_s: float) -> Cost:
     return Cost(
         TailWeighted(waiting.total, squared.total, tail_s),
         TailWeighted(waiting.discounted, squared.discounted, tail_s),
+    )
+
+
+@mypyc_attr(allow_interpreted_subclasses=True)
+class WithRiding:
+    """A cost plus ``weight`` × the riders' person-seconds (``system`` less ``waiting``)."""
+
+    def __init__(
+        self, cost: CostFunction, system: CostFunction, waiting: CostFunction, weight: float
+    ) -> None:
+        self.cost = cost
+        self.system = system
+        self.waiting = waiting
+        self.weight = weight
+
+    def __call__(self, sim: Simulator) -> float:
+        return self.cost(sim) + self.weight * (self.system(sim) - self.waiting(sim))
+
+
+def with_riding(cost: Cost, weight: float) -> Cost:
+    """``cost`` (``waiting``, or :func:`tail_weighted`) with every second a rider spends in
+    a car counted ``weight`` person-seconds (0 < weight <= 1; 1 with ``waiting``: the
+    ``system`` cost), and the same discounted within a step. Energy is not counted again."""
+    if not 0 < weight <= 1:
+        raise ConfigError(f"ride_weight: must be in (0, 1] (got {weight!r})")
+
+    def riding(prefix: str) -> tuple[RunningCost, RunningCost]:
+        """The running system and waiting costs (``discounted_`` ones), without energy."""
+        discounted = bool(prefix)
+        return (
+            RunningCost(f"{prefix}system_person_s", False, discounted),
+            RunningCost(f"{prefix}waiting_person_s", False, discounted),
+        )
+
+    return Cost(
+        WithRiding(cost.total, *riding(""), weight),
+        WithRiding(cost.discounted, *riding("discounted_"), weight),
     )

@@ -435,6 +435,28 @@ def test_tail_s_weighs_the_training_reward_and_needs_the_waiting_reward(tmp_path
     assert capsys.readouterr().err == err
 
 
+def test_ride_weight_adds_riding_to_the_training_reward_and_needs_the_waiting_reward(
+    tmp_path, capsys
+):
+    """``--hp ride_weight`` counts the riders' seconds on top of (tail-weighted) waiting
+    in the training buildings, and under another reward is refused as ``tail_s`` is."""
+    import egcs
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run
+    from egcs.rewards import TailWeighted, WithRiding
+
+    cfg = egcs.load_config("paper", {"env.reward": "waiting"})
+    run = Run(cfg, DQNConfig(num_envs=2, hidden=(8,), tail_s=60.0, ride_weight=0.25))
+    costs = [c for b in run.buildings for c in (b.unwrapped.cost, b.unwrapped.discounted_cost)]
+    assert all(isinstance(c, WithRiding) and c.weight == 0.25 for c in costs)
+    assert all(isinstance(c.cost, TailWeighted) and c.cost.tail_s == 60.0 for c in costs)
+    out = tmp_path / "run"
+    args = ["train", "--config", "paper", "--steps", "8", "--hp", "ride_weight=0.5"]
+    assert main([*args, "--out", str(out)]) == 2 and not out.exists()
+    err = "error: --hp ride_weight: needs --set env.reward=waiting (got 'system')\n"
+    assert capsys.readouterr().err == err
+
+
 @pytest.mark.parametrize("algo", ["shared", "independent"])
 def test_an_ensemble_of_runs_plays_the_mean_of_their_q_values(tmp_path, capsys, algo):
     """``egcs ensemble`` joins runs that differ only in their seed: each car's Q is the mean

@@ -430,3 +430,37 @@ def test_a_tail_weighted_reward_adds_squared_waits_over_twice_the_tail():
     waiting = sim.waiting_person_s + 500.0 * sim.energy_kwh()
     assert sim.energy_kwh() > 0
     assert env.unwrapped.cost(sim) == pytest.approx(waiting + sim.squared_wait_s2 / 60.0, rel=1e-12)
+
+
+def test_riding_weighs_the_riders_seconds_on_top_of_a_waiting_cost():
+    # the same door cycle, one rider and one waiting for 15 s: riding at half weight adds
+    # 7.5 s to the 15 s of waiting (18.75 s tail-weighted), and the same discounted
+    from egcs.rewards import REWARDS, tail_weighted, with_riding
+
+    g, beta = 0.99, -np.log(0.99)
+    rows = [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0)]
+    integral = (1 - g**15) / beta  # one person for 15 s, discounted
+    squared = 2 * ((1 - g**15) / beta**2 - 15 * g**15 / beta)
+    for cost, reward, exact in [
+        (REWARDS["waiting"], -22.5, -1.5 * integral),
+        (tail_weighted(30.0), -26.25, -(1.5 * integral + squared / 60.0)),
+    ]:
+        env = egcs.parallel_env("paper", reward=with_riding(cost, 0.5), discount_per_s=g)
+        env.reset(options={"passengers": rows})
+        _, rewards, _, _, infos = env.step({"car_0": Action.OPEN_UP})
+        assert rewards["car_0"] == reward
+        assert infos["car_0"]["discounted_reward"] == pytest.approx(exact, rel=1e-12)
+    # at weight 1 on waiting it is the system cost, energy counted once
+    energy = {"env.energy_weight_s_per_kwh": 500.0}
+    env = egcs.parallel_env("paper", reward=with_riding(REWARDS["waiting"], 1.0), overrides=energy)
+    env.reset(options={"passengers": rows})
+    env.step({"car_0": Action.OPEN_UP})
+    env.step({"car_0": Action.UP})
+    sim = env.unwrapped.sim
+    assert sim.energy_kwh() > 0
+    system = REWARDS["system"].total(sim)
+    assert env.unwrapped.cost(sim) == pytest.approx(system, rel=1e-12)
+    for weight in (0.0, 1.5):
+        message = rf"^ride_weight: must be in \(0, 1\] \(got {weight}\)$"
+        with pytest.raises(egcs.ConfigError, match=message):
+            with_riding(REWARDS["waiting"], weight)

@@ -38,6 +38,7 @@ RANGES = {
     "epsilon_decay_steps": (0, INF, (True, False)),
     "reward_scale": (0.0, INF, (False, False)),
     "tail_s": (0.0, INF, (True, False)),
+    "ride_weight": (0.0, 1.0, (True, True)),
     "max_grad_norm": (0.0, INF, (False, False)),
     "guide_share": (0.0, 1.0, (True, True)),
     "lookahead_s": (0.0, INF, (True, False)),
@@ -115,6 +116,11 @@ class DQNConfig:
     waiting``): a passenger who has waited w seconds costs 1 + w / tail_s person-seconds
     per second (``egcs.rewards.tail_weighted``), so that the learner does not trade a few
     long waits for a lower mean. A looking-ahead guide weighs its choices by it too."""
+    ride_weight: float = 0.0
+    """Count riding in the training reward too (0: off; needs ``env.reward: waiting``):
+    each second a rider spends in a car costs ``ride_weight`` person-seconds
+    (``egcs.rewards.with_riding``; 1 without ``tail_s`` is the ``system`` cost), so that
+    a learner of hall waiting also weighs the ride, which the mean total time counts."""
     max_grad_norm: float = 10.0
     """Gradient clipping norm."""
     hidden: tuple[int, ...] = (256, 256)

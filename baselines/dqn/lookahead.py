@@ -115,8 +115,8 @@ class LookaheadGuide:
         """The team's cost over the next ``horizon_s`` seconds (or to the episode's end)
         if the cars take ``actions`` now and then follow the base dispatcher: the increase
         of the env's running cost (person-seconds under ``system`` and ``waiting``, s²
-        under ``squared_waiting``, plus any energy weight; under ``--hp tail_s`` the
-        tail-weighted waiting), undiscounted, before
+        under ``squared_waiting``, plus any energy weight; under ``--hp tail_s`` and
+        ``ride_weight`` the learner's training reward), undiscounted, before
         ``reward_scale``; with ``futures``, its mean over them."""
         sim = self.env.sim
         if not self.imagined:

@@ -59,7 +59,7 @@ from baselines.policy import (
 )
 from egcs.config import Config, fail, show_value
 from egcs.env import ElevatorEnv
-from egcs.rewards import REWARDS, Cost, tail_weighted
+from egcs.rewards import REWARDS, Cost, tail_weighted, with_riding
 from egcs.traffic import generate
 from egcs.wrappers import DispatcherOnly
 
@@ -108,12 +108,14 @@ def training_config(config: Config, hp: DQNConfig) -> Config:
 
 def training_reward(config: Config, hp: DQNConfig) -> Cost:
     """The cost the learner's reward counts: the building's ``env.reward``, or with
-    ``hp.tail_s`` its waiting tail-weighted."""
-    if not hp.tail_s:
+    ``hp.tail_s`` its waiting tail-weighted, and with ``hp.ride_weight`` riding too."""
+    if not (hp.tail_s or hp.ride_weight):
         return REWARDS[config.env.reward]
     if config.env.reward != "waiting":
-        raise fail("--hp tail_s", "needs --set env.reward=waiting", config.env.reward)
-    return tail_weighted(hp.tail_s)
+        field = "--hp tail_s" if hp.tail_s else "--hp ride_weight"
+        raise fail(field, "needs --set env.reward=waiting", config.env.reward)
+    cost = tail_weighted(hp.tail_s) if hp.tail_s else REWARDS["waiting"]
+    return with_riding(cost, hp.ride_weight) if hp.ride_weight else cost
 
 
 def make_vec_env(config: Config, hp: DQNConfig):
