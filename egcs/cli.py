@@ -278,6 +278,7 @@ def cmd_models(args: argparse.Namespace) -> int:
         else:
             what = f"{payload['algo']} DQN kept at step {payload['step']}"
         tail = f" weighted by tail_s {hp['tail_s']:g}" if hp["tail_s"] else ""
+        tail += f" with riding at {hp['ride_weight']:g}" if hp["ride_weight"] else ""
         print(
             f"dqn:{name:<26} {what} of {hp['steps']} (best held-out {hp['eval_metric']}), "
             f"on {describe(cfg)}{tail}, hall_sensing {cfg.env.hall_sensing}"

@@ -14,8 +14,8 @@ step added, times ``env.reward_scale``:
 - :func:`tail_weighted` (a :class:`Cost` to pass as ``reward``, not a config name):
   ``waiting`` plus ``squared_waiting`` / (2 × tail_s), between the two: a passenger who
   has waited w seconds costs 1 + w / tail_s person-seconds per second.
-- :func:`with_riding` (also a :class:`Cost`): a cost plus ``weight`` × the riders'
-  person-seconds, between ``waiting`` (0) and ``system`` (1).
+- :func:`with_riding` (also a :class:`Cost`): a waiting cost plus ``ride_weight`` × the
+  riders' person-seconds, between ``waiting`` (0) and ``system`` (1).
 
 The named rewards also know their cost discounted within a step
 (:meth:`egcs.sim.Simulator.discount_from`), which the env reports as
@@ -115,36 +115,29 @@ def tail_weighted(tail_s: float) -> Cost:
 
 @mypyc_attr(allow_interpreted_subclasses=True)
 class WithRiding:
-    """A cost plus ``weight`` × the riders' person-seconds (``system`` less ``waiting``)."""
+    """A cost plus ``ride_weight`` × the riders' person-seconds (``system`` less
+    ``waiting``; those discounted within the step if ``discounted``)."""
 
-    def __init__(
-        self, cost: CostFunction, system: CostFunction, waiting: CostFunction, weight: float
-    ) -> None:
+    def __init__(self, cost: CostFunction, ride_weight: float, discounted: bool) -> None:
         self.cost = cost
-        self.system = system
-        self.waiting = waiting
-        self.weight = weight
+        self.ride_weight = ride_weight
+        self.discounted = discounted
 
     def __call__(self, sim: Simulator) -> float:
-        return self.cost(sim) + self.weight * (self.system(sim) - self.waiting(sim))
+        if self.discounted:
+            riding = sim.discounted_system_person_s - sim.discounted_waiting_person_s
+        else:
+            riding = sim.system_person_s - sim.waiting_person_s
+        return self.cost(sim) + self.ride_weight * riding
 
 
-def with_riding(cost: Cost, weight: float) -> Cost:
-    """``cost`` (``waiting``, or :func:`tail_weighted`) with every second a rider spends in
-    a car counted ``weight`` person-seconds (0 < weight <= 1; 1 with ``waiting``: the
-    ``system`` cost), and the same discounted within a step. Energy is not counted again."""
-    if not 0 < weight <= 1:
-        raise ConfigError(f"ride_weight: must be in (0, 1] (got {weight!r})")
-
-    def riding(prefix: str) -> tuple[RunningCost, RunningCost]:
-        """The running system and waiting costs (``discounted_`` ones), without energy."""
-        discounted = bool(prefix)
-        return (
-            RunningCost(f"{prefix}system_person_s", False, discounted),
-            RunningCost(f"{prefix}waiting_person_s", False, discounted),
-        )
-
+def with_riding(cost: Cost, ride_weight: float) -> Cost:
+    """A waiting cost (``waiting``, or :func:`tail_weighted`) with every second a rider
+    spends in a car counted ``ride_weight`` person-seconds (0 < ride_weight <= 1; 1 on
+    ``waiting`` is the ``system`` cost, whose riding it would count twice), and the same
+    discounted within a step. Energy is not counted again."""
+    if not 0 < ride_weight <= 1:
+        raise ConfigError(f"ride_weight: must be in (0, 1] (got {ride_weight!r})")
     return Cost(
-        WithRiding(cost.total, *riding(""), weight),
-        WithRiding(cost.discounted, *riding("discounted_"), weight),
+        WithRiding(cost.total, ride_weight, False), WithRiding(cost.discounted, ride_weight, True)
     )

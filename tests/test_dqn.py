@@ -443,13 +443,20 @@ def test_ride_weight_adds_riding_to_the_training_reward_and_needs_the_waiting_re
     import egcs
     from baselines.dqn.config import DQNConfig
     from baselines.dqn.train import Run
-    from egcs.rewards import TailWeighted, WithRiding
+    from egcs.rewards import RunningCost, TailWeighted, WithRiding
 
     cfg = egcs.load_config("paper", {"env.reward": "waiting"})
-    run = Run(cfg, DQNConfig(num_envs=2, hidden=(8,), tail_s=60.0, ride_weight=0.25))
-    costs = [c for b in run.buildings for c in (b.unwrapped.cost, b.unwrapped.discounted_cost)]
-    assert all(isinstance(c, WithRiding) and c.weight == 0.25 for c in costs)
-    assert all(isinstance(c.cost, TailWeighted) and c.cost.tail_s == 60.0 for c in costs)
+    for tail_s, inner in [(60.0, TailWeighted), (0.0, RunningCost)]:
+        hp = DQNConfig(num_envs=2, hidden=(8,), tail_s=tail_s, ride_weight=0.25)
+        envs = [building.unwrapped for building in Run(cfg, hp).buildings]
+        costs = [c for env in envs for c in (env.cost, env.discounted_cost)]
+        assert all(isinstance(c, WithRiding) and c.ride_weight == 0.25 for c in costs)
+        assert all(isinstance(c.cost, inner) for c in costs)
+        if inner is RunningCost:  # plain waiting beneath
+            assert {c.cost.attr for c in costs} == {
+                "waiting_person_s",
+                "discounted_waiting_person_s",
+            }
     out = tmp_path / "run"
     args = ["train", "--config", "paper", "--steps", "8", "--hp", "ride_weight=0.5"]
     assert main([*args, "--out", str(out)]) == 2 and not out.exists()
@@ -515,7 +522,8 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     )
     # a file from before a hyperparameter existed played it at its default
     old = load_model(c)
-    del old["hyperparameters"]["tail_s"]
+    for key in ("tail_s", "ride_weight"):
+        del old["hyperparameters"][key]
     save_atomic(old, c / "model.pt")
     d = tmp_path / "d"
     assert (

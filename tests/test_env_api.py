@@ -450,16 +450,25 @@ def test_riding_weighs_the_riders_seconds_on_top_of_a_waiting_cost():
         _, rewards, _, _, infos = env.step({"car_0": Action.OPEN_UP})
         assert rewards["car_0"] == reward
         assert infos["car_0"]["discounted_reward"] == pytest.approx(exact, rel=1e-12)
-    # at weight 1 on waiting it is the system cost, energy counted once
+    # at weight 1 on waiting it is the system cost, energy counted once, discounted too
     energy = {"env.energy_weight_s_per_kwh": 500.0}
-    env = egcs.parallel_env("paper", reward=with_riding(REWARDS["waiting"], 1.0), overrides=energy)
+    reward = with_riding(REWARDS["waiting"], 1.0)
+    env = egcs.parallel_env("paper", reward=reward, discount_per_s=g, overrides=energy)
     env.reset(options={"passengers": rows})
-    env.step({"car_0": Action.OPEN_UP})
-    env.step({"car_0": Action.UP})
+    _, rewards, _, _, infos = env.step({"car_0": Action.OPEN_UP})
+    system = egcs.parallel_env("paper", discount_per_s=g, overrides=energy)
+    system.reset(options={"passengers": rows})
+    _, expected, _, _, expected_infos = system.step({"car_0": Action.OPEN_UP})
+    for e in (env, system):
+        e.step({"car_0": Action.UP})
+    assert env.unwrapped.sim.energy_kwh() > 0
+    assert rewards["car_0"] == pytest.approx(expected["car_0"], rel=1e-12)
+    discounted = infos["car_0"]["discounted_reward"]
+    assert discounted == pytest.approx(expected_infos["car_0"]["discounted_reward"], rel=1e-12)
     sim = env.unwrapped.sim
-    assert sim.energy_kwh() > 0
-    system = REWARDS["system"].total(sim)
-    assert env.unwrapped.cost(sim) == pytest.approx(system, rel=1e-12)
+    for cost in ("cost", "discounted_cost"):
+        value = getattr(env.unwrapped, cost)(sim)
+        assert value == pytest.approx(getattr(system.unwrapped, cost)(system.unwrapped.sim))
     for weight in (0.0, 1.5):
         message = rf"^ride_weight: must be in \(0, 1\] \(got {weight}\)$"
         with pytest.raises(egcs.ConfigError, match=message):
