@@ -135,7 +135,7 @@ def beats_threshold(per_seed: list[dict[str, Any]], threshold_s: float) -> bool:
     return bool(np.mean([m["mean_total_s"] for m in per_seed]) < threshold_s)
 
 
-def _pool_context() -> multiprocessing.context.BaseContext:
+def pool_context() -> multiprocessing.context.BaseContext:
     """The platform's way to start workers (fork on Linux before Python 3.14), unless
     torch is loaded here: a process forked after torch (or Ray) ran threads can hang on a
     lock held by a thread it did not inherit, so a fresh fork server (about 0.7 s more)
@@ -176,7 +176,7 @@ def evaluate(
     elif workers == 1:
         runs = [run_task(t) for t in _progress(tasks, progress)]
     else:
-        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=_pool_context()) as pool:
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=pool_context()) as pool:
             runs = list(_progress(pool.map(run_task, tasks), progress, total=len(tasks)))
     by_policy = {n: runs[i * len(seeds) : (i + 1) * len(seeds)] for i, n in enumerate(names)}
     results: dict[str, Any] = {
