@@ -57,12 +57,10 @@ class Recorder:
         self.player.reset(seed)
 
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
-        agents = [a for a in self.teacher.agents if infos[a]["deciding"]]
-        if agents:
-            x = np.stack([obs[a]["observation"] for a in agents])
-            masks = np.stack([obs[a]["action_mask"] for a in agents]).astype(bool)
-            if self.teacher.parking is not None:
-                masks = self.teacher.parking(x, masks)
+        agents = self.teacher.agents
+        deciding = [i for i, agent in enumerate(agents) if infos[agent]["deciding"]]
+        if deciding:
+            x, masks = self.teacher.inputs(obs, deciding)
             choice = masks.sum(axis=1) >= 2
             self.obs.append(x[choice])
             self.masks.append(masks[choice])
@@ -150,6 +148,11 @@ def main() -> None:
     parser.add_argument("--out", help="write the student here (a model file)")
     args = parser.parse_args()
     try:
+        for flag in ("days", "round_days", "epochs", "round_epochs", "workers"):
+            if getattr(args, flag) < 1:
+                raise fail(f"--{flag.replace('_', '-')}", "must be at least 1", getattr(args, flag))
+        if args.rounds < 0:
+            raise fail("--rounds", "must be at least 0", args.rounds)
         if args.target not in TARGETS or len(TARGETS[args.target].seeds) < 2:
             ensembles = ", ".join(n for n, t in TARGETS.items() if len(t.seeds) > 1)
             raise fail("--target", f"not a shipped ensemble; those are {ensembles}", args.target)

@@ -134,8 +134,8 @@ class WithRiding:
 def with_riding(cost: Cost, ride_weight: float) -> Cost:
     """A waiting cost (``waiting``, or :func:`tail_weighted`) with every second a rider
     spends in a car counted ``ride_weight`` person-seconds (0 < ride_weight <= 1; 1 on
-    ``waiting`` is the ``system`` cost, whose riding it would count twice), and the same
-    discounted within a step. Energy is not counted again."""
+    ``waiting`` is the ``system`` cost; on ``system`` itself riding would count twice),
+    and the same discounted within a step. Energy is not counted again."""
     if not 0 < ride_weight <= 1:
         raise ConfigError(f"ride_weight: must be in (0, 1] (got {ride_weight!r})")
     return Cost(

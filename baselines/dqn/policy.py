@@ -82,6 +82,15 @@ class DQNPolicy:
         if self.cars is not None:
             self.cars.reset(seed)
 
+    def inputs(self, obs: dict, deciding: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The observations of the agents ``deciding`` (indices into ``agents``) and their
+        masks as the network chooses within them (narrowed by ``parking``), one row each."""
+        x = np.stack([obs[self.agents[i]]["observation"] for i in deciding])
+        masks = np.stack([obs[self.agents[i]]["action_mask"] for i in deciding]).astype(bool)
+        if self.parking is not None:
+            masks = self.parking(x, masks)
+        return x, masks
+
     def act(self, obs: dict, infos: dict) -> dict[str, int]:
         if self.cars is None:
             actions = dict.fromkeys(self.agents, int(Action.IDLE))
@@ -90,10 +99,7 @@ class DQNPolicy:
         deciding = [i for i, agent in enumerate(self.agents) if infos[agent]["deciding"]]
         if not deciding:
             return actions
-        x = np.stack([obs[self.agents[i]]["observation"] for i in deciding])
-        masks = np.stack([obs[self.agents[i]]["action_mask"] for i in deciding]).astype(bool)
-        if self.parking is not None:
-            masks = self.parking(x, masks)
+        x, masks = self.inputs(obs, deciding)
         x = torch.as_tensor(x)
         with torch.no_grad():
             if len(self.networks) == 1:
