@@ -26,7 +26,7 @@ CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 KINEMATICS = ("constant", "trapezoid")
 PROFILES = ("three_peak", "down_peak", "up_peak", "uniform", "csv")
-OBSERVATIONS = ("paper", "group", "group_lean")
+OBSERVATIONS = ("paper", "group", "group_lean", "group_eta")
 REWARDS = ("system", "waiting", "squared_waiting")
 ILLEGAL_ACTIONS = ("noop", "raise")
 HALL_SENSING = ("counts", "buttons")
@@ -368,6 +368,9 @@ def _check_consistency(cfg: Config) -> None:
     if b.hall_calls == "conventional" and e.assigner != "etd":
         what = "assigns passengers to cars only under building.hall_calls: destination"
         raise fail("env.assigner", what, e.assigner)
+    if b.hall_calls == "destination" and e.observation == "group_eta":
+        what = "estimates arrivals at hall calls: it needs building.hall_calls: conventional"
+        raise fail("env.observation", what, e.observation)
     if b.hall_calls == "destination" and e.hall_sensing != "counts":
         what = "destination control registers every passenger: it needs counts"
         raise fail("env.hall_sensing", what, e.hall_sensing)

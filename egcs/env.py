@@ -50,8 +50,9 @@ class ElevatorEnv(ParallelEnv):
 
     ## Observations
     ``Dict(observation=Box(float32), action_mask=Box(0, 1, (5,), int8))``; the encoding is
-    ``paper``, ``group`` or ``group_lean`` (see :mod:`egcs.observations`), the hall features as
-    ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the mask ``legal`` or
+    ``paper``, ``group``, ``group_lean`` or ``group_eta`` (see :mod:`egcs.observations`),
+    the hall features as ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the
+    mask ``legal`` or
     ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`). ``state()`` is the
     whole building. The ``dispatcher`` sees the registering passenger, each car's ETD
     estimate for them, and the whole building, with a mask of the cars it may choose

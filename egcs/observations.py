@@ -57,6 +57,18 @@ holds all that the heuristics read (``baselines.group``), under either
 shipped before the ``group`` encoding held all the heuristics read were trained on): the
 same without ``persons``, ``busy_left``, ``first_stop`` and ``hall_*_left_k``, ages as a / 300 s and
 counts and pickups as p / L, each capped at 1.
+
+``group_eta`` (conventional hall calls only; n(9 + 3F) + 4F + 2 floats, 2F more under
+``counts``): ``group_lean`` with each car's estimated arrival at every lit hall call added
+to its block (so every other car's too, in its ``other_j_*`` block), after its car calls:
+    ======================  =====  ========================================================
+    ``eta_up_k``            F      100 s / (t + 100 s), t the seconds until the car could
+                                   open for floor k's up call along its collective route
+                                   through its riders' stops (what ``eta`` estimates,
+                                   :meth:`egcs.routes.CarRoute.arrival_s`); 0 while the
+                                   button is unlit
+    ``eta_down_k``          F      the same for down
+    ======================  =====  ========================================================
 """
 
 from __future__ import annotations
@@ -71,6 +83,7 @@ from mypy_extensions import mypyc_attr
 
 from egcs.assign import etd_estimates
 from egcs.config import Config
+from egcs.routes import CarRoute, Stop, committed
 from egcs.sim import (
     NOMINAL_PASSENGER_KG,
     BuildingView,
@@ -85,6 +98,8 @@ from egcs.sim import (
 AGE_SCALE_S = 300.0
 #: An ETD estimate of this many seconds reads 0.5 in the dispatcher's observation.
 ETD_SCALE_S = 100.0
+#: An estimated arrival this many seconds away reads 0.5 in ``group_eta``.
+ETA_SCALE_S = 100.0
 DAY_S = 86400.0
 
 
@@ -196,6 +211,8 @@ class GroupObservation:
     )
     #: the own features ``group`` adds to ``group_lean``'s
     FULL: ClassVar[tuple[str, ...]] = ("persons", "busy_left", "first_stop")
+    #: True for ``group_eta``: each car's estimated arrival at every lit hall call
+    arrivals: ClassVar[bool] = False
 
     def __init__(self, config: Config) -> None:
         floors, n = config.building.floors, config.building.cars
@@ -209,6 +226,8 @@ class GroupObservation:
         self.destination_control = config.destination_control
         own = self.OWN if self.lean else self.OWN + self.FULL
         block = [*own, *(f"car_call_{k}" for k in range(1, floors + 1))]
+        if self.arrivals:
+            block += [f"eta_{d}_{k}" for d in ("up", "down") for k in range(1, floors + 1)]
         if self.destination_control:
             block += [f"pickup_{d}_{k}" for d in ("up", "down") for k in range(1, floors + 1)]
         self.layout = (
@@ -234,6 +253,7 @@ class GroupObservation:
         t, span, door, cap = sim.time, self.span, self.door_time_s, self.capacity_kg
         up, down, doors, load = Direction.UP, Direction.DOWN, Phase.DOORS, self.car_load
         rows = []
+        arrivals = self.arrival_rows(sim) if self.arrivals else []
         for i, car in enumerate(sim.cars):
             open_ = car.phase == doors
             row = [
@@ -255,10 +275,27 @@ class GroupObservation:
                     (stop - 1.0) / span,
                 ]
             row += car_buttons(car)
+            if self.arrivals:
+                row += arrivals[i]
             if self.destination_control:
                 row += self.loads(car_pickups(car))
             rows.append(row)
         return np.array(rows, dtype=np.float64)
+
+    def arrival_rows(self, sim: Simulator) -> list[list[float]]:
+        """Per car, ``eta_up_k`` then ``eta_down_k`` for floors 1..F (see module doc)."""
+        view = BuildingView(sim)
+        floors = view.floors
+        calls = [Stop(f, d) for f, d in view.hall_calls()]
+        rows = []
+        for car in view.cars():
+            route = CarRoute(view, car, committed(car, ()))
+            row = [0.0] * (2 * floors)
+            for call in calls:
+                at = call.floor - 1 if call.direction == Direction.UP else floors + call.floor - 1
+                row[at] = ETA_SCALE_S / (route.arrival_s(call) + ETA_SCALE_S)
+            rows.append(row)
+        return rows
 
     def halls(self, sim: Simulator) -> list[float]:
         """The hall features shared by every car: buttons and ages, then counts (if
@@ -304,14 +341,22 @@ class LeanGroupObservation(GroupObservation):
 
 
 @mypyc_attr(allow_interpreted_subclasses=True)
+class EtaGroupObservation(LeanGroupObservation):
+    """``group_eta``: ``group_lean`` with every car's estimated arrival at each lit call."""
+
+    arrivals: ClassVar[bool] = True
+
+
+@mypyc_attr(allow_interpreted_subclasses=True)
 class GlobalState:
-    """The whole building for centralised learners: every car's own ``group`` features
-    and car buttons, then the hall features (as ``env.hall_sensing`` reveals them) and the
+    """The whole building for centralised learners: every car's own features and car
+    buttons (as ``group_lean`` or ``group_eta`` has them if it is the encoding, else
+    ``group``'s), then the hall features (as ``env.hall_sensing`` reveals them) and the
     clock."""
 
     def __init__(self, config: Config) -> None:
-        lean = config.observation == "group_lean"
-        self.group = (LeanGroupObservation if lean else GroupObservation)(config)
+        blocks = {"group_lean": LeanGroupObservation, "group_eta": EtaGroupObservation}
+        self.group = blocks.get(config.observation, GroupObservation)(config)
         self.cars_size = config.building.cars * self.group.own
         size = self.cars_size + self.group.hall - self.group.own + 2
         low = np.zeros(size, dtype=np.float32)
@@ -361,4 +406,5 @@ OBSERVATIONS = {
     "paper": PaperObservation,
     "group": GroupObservation,
     "group_lean": LeanGroupObservation,
+    "group_eta": EtaGroupObservation,
 }

@@ -31,6 +31,7 @@ BUILDINGS = {
         "car.capacity_persons": 4,
         "car.transfer_time_s": 1.0,
     },
+    "three_cars_group_eta": {"building.cars": 3, "env.observation": "group_eta"},
 }
 
 
@@ -378,6 +379,28 @@ def test_group_shows_how_long_each_other_car_is_held_and_where_it_can_stop():
     x = dict(zip(env.observe.layout, obs["car_1"]["observation"], strict=True))
     assert x["other_1_moving_up"] == 1.0 and x["other_1_position"] == np.float32(0.4 / 7)
     assert x["other_1_first_stop"] == np.float32(1 / 7) and x["other_1_busy_left"] == 0.0
+
+
+def test_group_eta_gives_each_car_its_estimated_arrival_at_every_lit_call():
+    # A boards car 0 at the lobby for floor 8 (15 s doors); B calls down at floor 5.
+    # Car 1 idles and decides at 27010, with 5 s of car 0's door cycle left. Car 0's
+    # collective route runs up to its rider's floor first: 5 s + 7 floors × 5 s, a 15 s
+    # stop, then 3 floors down, 70 s; car 1 rests at the lobby, 4 floors × 5 s = 20 s.
+    # Each reads 100 s / (t + 100 s); every unlit call reads 0.
+    overrides = {"building.cars": 2, "env.observation": "group_eta"}
+    env = egcs.parallel_env("paper", overrides=overrides)
+    env.reset(options={"passengers": [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0)]})
+    obs, _, _, _, infos = env.step({"car_0": Action.OPEN_UP, "car_1": Action.IDLE})
+    assert infos["car_1"]["time_s"] == 27010.0 and infos["car_1"]["deciding"]
+    x = dict(zip(env.observe.layout, obs["car_1"]["observation"], strict=True))
+    etas = {name: v for name, v in x.items() if "eta_" in name and v}
+    expected = {"eta_down_5": np.float32(100 / 120), "other_1_eta_down_5": np.float32(100 / 170)}
+    assert etas == expected
+    assert sum(1 for name in x if name.startswith("eta_")) == 2 * 8
+    lean = egcs.parallel_env("paper", overrides={**overrides, "env.observation": "group_lean"})
+    assert [n for n in env.observe.layout if "eta_" not in n] == lean.observe.layout
+    with pytest.raises(ValueError, match=r"env\.observation: .*conventional \(got 'group_eta'\)"):
+        egcs.load_config("up_peak_dcs", overrides={"env.observation": "group_eta"})
 
 
 def test_discounted_reward_is_the_exact_integral_within_the_step():
