@@ -33,7 +33,7 @@ from mypy_extensions import mypyc_attr
 
 from baselines.policy import assign_registering
 from egcs.masks import obey
-from egcs.routes import OPPOSITE, CarRoute, Stop, committed
+from egcs.routes import OPPOSITE, CarRoute, Stop, riders_route
 from egcs.sim import (
     MOVE,
     NOMINAL_PASSENGER_KG,
@@ -113,7 +113,7 @@ class GroupDispatcher:
         out: dict[Stop, set[int]] = {}
         if not calls:
             return out
-        routes = [CarRoute(building, car, committed(car, ())) for car in cars]
+        routes = [riders_route(building, car) for car in cars]
         for call in calls:
             ranked = sorted(range(len(cars)), key=lambda i: (self.cost(routes[i], call), i))
             demand = self.demand(building, call)

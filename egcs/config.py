@@ -369,7 +369,7 @@ def _check_consistency(cfg: Config) -> None:
         what = "assigns passengers to cars only under building.hall_calls: destination"
         raise fail("env.assigner", what, e.assigner)
     if b.hall_calls == "destination" and e.observation == "group_eta":
-        what = "estimates arrivals at hall calls: it needs building.hall_calls: conventional"
+        what = "group_eta estimates arrivals at hall calls: needs building.hall_calls: conventional"
         raise fail("env.observation", what, e.observation)
     if b.hall_calls == "destination" and e.hall_sensing != "counts":
         what = "destination control registers every passenger: it needs counts"

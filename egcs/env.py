@@ -52,11 +52,10 @@ class ElevatorEnv(ParallelEnv):
     ``Dict(observation=Box(float32), action_mask=Box(0, 1, (5,), int8))``; the encoding is
     ``paper``, ``group``, ``group_lean`` or ``group_eta`` (see :mod:`egcs.observations`),
     the hall features as ``env.hall_sensing`` reveals them (``counts`` or ``buttons``), the
-    mask ``legal`` or
-    ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`). ``state()`` is the
-    whole building. The ``dispatcher`` sees the registering passenger, each car's ETD
-    estimate for them, and the whole building, with a mask of the cars it may choose
-    (every car while someone registers, only the first otherwise).
+    mask ``legal`` or ``constrained`` by ``env.action_mask`` (see :mod:`egcs.masks`).
+    ``state()`` is the whole building. The ``dispatcher`` sees the registering passenger,
+    each car's ETD estimate for them, and the whole building, with a mask of the cars it
+    may choose (every car while someone registers, only the first otherwise).
 
     ## Rewards
     One team reward, the same for every car: minus the cost the step added, times

@@ -64,9 +64,10 @@ to its block (so every other car's too, in its ``other_j_*`` block), after its c
     ======================  =====  ========================================================
     ``eta_up_k``            F      100 s / (t + 100 s), t the seconds until the car could
                                    open for floor k's up call along its collective route
-                                   through its riders' stops (what ``eta`` estimates,
-                                   :meth:`egcs.routes.CarRoute.arrival_s`); 0 while the
-                                   button is unlit
+                                   through its riders' stops (as ``eta`` estimates before
+                                   it gives the car any hall call,
+                                   :func:`egcs.routes.riders_route`); 0 while the button
+                                   is unlit
     ``eta_down_k``          F      the same for down
     ======================  =====  ========================================================
 """
@@ -83,7 +84,7 @@ from mypy_extensions import mypyc_attr
 
 from egcs.assign import etd_estimates
 from egcs.config import Config
-from egcs.routes import CarRoute, Stop, committed
+from egcs.routes import Stop, riders_route
 from egcs.sim import (
     NOMINAL_PASSENGER_KG,
     BuildingView,
@@ -242,14 +243,14 @@ class GroupObservation:
         self.capacity_kg = config.car.capacity_kg
         self.door_time_s = config.car.door_time_s
         self.span = floors - 1
-        self.own = len(block)  # own features, car buttons and (destination control) pickups
+        self.own = len(block)  # own features, car buttons, arrivals or pickups if any
         self.hall = self.own + len(halls) * floors
         # others[i] lists the other cars in index order after car i
         self.others = (np.arange(n)[:, None] + np.arange(1, n)[None, :]) % n
 
     def cars(self, sim: Simulator) -> np.ndarray:
-        """Each car's own features followed by its car buttons and, under destination control,
-        its pickups (one row per car)."""
+        """Each car's own features followed by its car buttons, then (``group_eta``) its
+        estimated arrivals or (destination control) its pickups; one row per car."""
         t, span, door, cap = sim.time, self.span, self.door_time_s, self.capacity_kg
         up, down, doors, load = Direction.UP, Direction.DOWN, Phase.DOORS, self.car_load
         rows = []
@@ -289,7 +290,7 @@ class GroupObservation:
         calls = [Stop(f, d) for f, d in view.hall_calls()]
         rows = []
         for car in view.cars():
-            route = CarRoute(view, car, committed(car, ()))
+            route = riders_route(view, car)
             row = [0.0] * (2 * floors)
             for call in calls:
                 at = call.floor - 1 if call.direction == Direction.UP else floors + call.floor - 1

@@ -62,6 +62,11 @@ def committed(car: CarView, extra: Iterable[Stop]) -> list[Stop]:
     return [Stop(f, Direction.NONE) for f in car.calls] + sorted(extra)
 
 
+def riders_route(building: BuildingView, car: CarView) -> CarRoute:
+    """The car's route through its riders' stops alone (no hall call given it yet)."""
+    return CarRoute(building, car, committed(car, ()))
+
+
 class _Sweep(NamedTuple):
     """A route's stops in visiting order for one sense of its first sweep, with the
     estimates at each stop."""

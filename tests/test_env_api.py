@@ -382,24 +382,36 @@ def test_group_shows_how_long_each_other_car_is_held_and_where_it_can_stop():
 
 
 def test_group_eta_gives_each_car_its_estimated_arrival_at_every_lit_call():
-    # A boards car 0 at the lobby for floor 8 (15 s doors); B calls down at floor 5.
-    # Car 1 idles and decides at 27010, with 5 s of car 0's door cycle left. Car 0's
-    # collective route runs up to its rider's floor first: 5 s + 7 floors × 5 s, a 15 s
-    # stop, then 3 floors down, 70 s; car 1 rests at the lobby, 4 floors × 5 s = 20 s.
-    # Each reads 100 s / (t + 100 s); every unlit call reads 0.
+    # A boards car 0 at the lobby for floor 8 (15 s doors); B calls down at floor 5, C up
+    # at floor 3 at 27005, which wakes car 1 (idle at the lobby) with 10 s of car 0's door
+    # cycle left. Car 0's collective route runs up through floor 3 (10 s + 2 floors × 5 s)
+    # to its rider's floor 8, then, after a 15 s stop, back down to 5: 10 + 35 + 15 + 15
+    # = 75 s; car 1 needs 2 and 4 floors × 5 s. Each reads 100 s / (t + 100 s); every
+    # unlit call reads 0.
     overrides = {"building.cars": 2, "env.observation": "group_eta"}
     env = egcs.parallel_env("paper", overrides=overrides)
-    env.reset(options={"passengers": [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0)]})
+    rows = [(27000.0, 1, 8, 80.0), (27000.0, 5, 1, 70.0), (27005.0, 3, 6, 70.0)]
+    env.reset(options={"passengers": rows})
     obs, _, _, _, infos = env.step({"car_0": Action.OPEN_UP, "car_1": Action.IDLE})
-    assert infos["car_1"]["time_s"] == 27010.0 and infos["car_1"]["deciding"]
+    assert infos["car_1"]["time_s"] == 27005.0 and infos["car_1"]["deciding"]
     x = dict(zip(env.observe.layout, obs["car_1"]["observation"], strict=True))
     etas = {name: v for name, v in x.items() if "eta_" in name and v}
-    expected = {"eta_down_5": np.float32(100 / 120), "other_1_eta_down_5": np.float32(100 / 170)}
-    assert etas == expected
+    assert etas == {
+        "eta_up_3": np.float32(100 / 110),
+        "eta_down_5": np.float32(100 / 120),
+        "other_1_eta_up_3": np.float32(100 / 120),
+        "other_1_eta_down_5": np.float32(100 / 175),
+    }
     assert sum(1 for name in x if name.startswith("eta_")) == 2 * 8
     lean = egcs.parallel_env("paper", overrides={**overrides, "env.observation": "group_lean"})
     assert [n for n in env.observe.layout if "eta_" not in n] == lean.observe.layout
-    with pytest.raises(ValueError, match=r"env\.observation: .*conventional \(got 'group_eta'\)"):
+    # the state holds every car's block as its own observation has it, arrivals included
+    own, halls = env.observe.own, env.observe.hall - env.observe.own
+    assert env.state_space.shape == (2 * own + halls + 2,)
+    state = env.state()
+    for i, agent in enumerate(("car_0", "car_1")):
+        assert np.array_equal(state[i * own : (i + 1) * own], obs[agent]["observation"][:own])
+    with pytest.raises(ValueError, match=r"env\.observation: group_eta .*\(got 'group_eta'\)"):
         egcs.load_config("up_peak_dcs", overrides={"env.observation": "group_eta"})
 
 

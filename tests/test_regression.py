@@ -160,7 +160,8 @@ def test_a_car_pickles_as_a_dict_of_its_slots():
 #: computed on main at 0fe40ed and the same on a6048ba, before any of this speed work: a
 #: faster observation must build the same bytes. ``group_lean`` is the ``group`` of then,
 #: bit for bit (the shipped models see what they were trained on); today's ``group``,
-#: which adds what else the heuristics read, was digested at 3f1aba7.
+#: which adds what else the heuristics read, was digested at 3f1aba7, ``group_eta`` the
+#: day it came (2026-12-23).
 OBSERVATION_DIGESTS = {
     ("office_4car", ""): "d3ee9ffa50ab862d",
     ("office_4car", "env.hall_sensing=buttons"): "508076c209a9ac3a",
@@ -171,6 +172,8 @@ OBSERVATION_DIGESTS = {
     ("office_4car", "env.observation=paper"): "57e7d660db8d948b",
     ("up_peak_dcs", "env.observation=group_lean"): "65ea01d8c029f769",
     ("up_peak_dcs", "env.observation=group_lean,env.assigner=agent"): "914336072d83991d",
+    ("office_4car", "env.observation=group_eta"): "e12cc05332ad06e4",
+    ("office_4car", "env.observation=group_eta,env.hall_sensing=buttons"): "5502e3eebdda7b7b",
 }
 
 

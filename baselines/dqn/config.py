@@ -72,7 +72,8 @@ class DQNConfig:
     """Seeds the networks, exploration, replay sampling and the training days."""
     observation: str = "group"
     """Observation encoding trained on (``group``: all the heuristics read; ``group_lean``:
-    the earlier models' encoding, see ``egcs.observations``)."""
+    the earlier models' encoding; ``group_eta``: that with every car's estimated arrival
+    at each lit call; see ``egcs.observations``)."""
     window_s: float = 3600.0
     """Train on windows of the day this long (0: whole days); see ``WindowedEnv``."""
     gamma: float = 0.99
