@@ -97,10 +97,9 @@ from egcs.sim import (
 
 #: The scale of hall-call ages (seconds): a / (a + it), or with ``group_lean`` a / it capped at 1.
 AGE_SCALE_S = 300.0
-#: An ETD estimate of this many seconds reads 0.5 in the dispatcher's observation.
-ETD_SCALE_S = 100.0
-#: An estimated arrival this many seconds away reads 0.5 in ``group_eta``.
-ETA_SCALE_S = 100.0
+#: An estimate this many seconds away (the dispatcher's ETD, ``group_eta``'s arrivals)
+#: reads 0.5.
+ESTIMATE_SCALE_S = 100.0
 DAY_S = 86400.0
 
 
@@ -286,15 +285,19 @@ class GroupObservation:
     def arrival_rows(self, sim: Simulator) -> list[list[float]]:
         """Per car, ``eta_up_k`` then ``eta_down_k`` for floors 1..F (see module doc)."""
         view = BuildingView(sim)
-        floors = view.floors
-        calls = [Stop(f, d) for f, d in view.hall_calls()]
+        floors, scale = view.floors, ESTIMATE_SCALE_S
+        # the lit calls by their place in the row, which is their queue's in hall_queues
+        calls = [
+            (at, Stop(at % floors + 1, Direction.UP if at < floors else Direction.DOWN))
+            for at, queue in enumerate(hall_queues(sim))
+            if queue
+        ]
         rows = []
         for car in view.cars():
             route = riders_route(view, car)
             row = [0.0] * (2 * floors)
-            for call in calls:
-                at = call.floor - 1 if call.direction == Direction.UP else floors + call.floor - 1
-                row[at] = ETA_SCALE_S / (route.arrival_s(call) + ETA_SCALE_S)
+            for at, call in calls:
+                row[at] = scale / (route.arrival_s(call) + scale)
             rows.append(row)
         return rows
 
@@ -351,13 +354,11 @@ class EtaGroupObservation(LeanGroupObservation):
 @mypyc_attr(allow_interpreted_subclasses=True)
 class GlobalState:
     """The whole building for centralised learners: every car's own features and car
-    buttons (as ``group_lean`` or ``group_eta`` has them if it is the encoding, else
-    ``group``'s), then the hall features (as ``env.hall_sensing`` reveals them) and the
-    clock."""
+    buttons (as the encoding has them, ``group``'s under ``paper``), then the hall
+    features (as ``env.hall_sensing`` reveals them) and the clock."""
 
     def __init__(self, config: Config) -> None:
-        blocks = {"group_lean": LeanGroupObservation, "group_eta": EtaGroupObservation}
-        self.group = blocks.get(config.observation, GroupObservation)(config)
+        self.group = GROUP_OBSERVATIONS.get(config.observation, GroupObservation)(config)
         self.cars_size = config.building.cars * self.group.own
         size = self.cars_size + self.group.hall - self.group.own + 2
         low = np.zeros(size, dtype=np.float32)
@@ -377,7 +378,7 @@ class DispatcherObservation:
     """What the ``dispatcher`` agent sees (destination control, ``assigner: agent``): the
     registering passenger, ``(origin - 1) / (F - 1)``, ``(destination - 1) / (F - 1)`` and
     1 while one registers; then per car the estimate ``etd`` decides on, its
-    :func:`~egcs.assign.etd_cost` ``t`` seconds as ``t / (t + ETD_SCALE_S)``, and 1 if
+    :func:`~egcs.assign.etd_cost` ``t`` seconds as ``t / (t + ESTIMATE_SCALE_S)``, and 1 if
     ``etd`` would consider the car (its passengers waiting at the call do not fill it, or
     every car's do); all 0 while nobody registers. Then the :class:`GlobalState`."""
 
@@ -397,15 +398,16 @@ class DispatcherObservation:
             x[:3] = (origin - 1) / self.span, (destination - 1) / self.span, 1.0
             costs, cars = etd_estimates(BuildingView(sim), origin, destination)
             n = len(costs)
-            x[3 : 3 + n] = [t / (t + ETD_SCALE_S) for t in costs]
+            x[3 : 3 + n] = [t / (t + ESTIMATE_SCALE_S) for t in costs]
             x[3 + n + np.array(cars)] = 1.0
         x[self.head :] = self.state(sim)
         return x
 
 
-OBSERVATIONS = {
-    "paper": PaperObservation,
+#: The ``group`` family, whose car blocks :class:`GlobalState` takes.
+GROUP_OBSERVATIONS: dict[str, type[GroupObservation]] = {
     "group": GroupObservation,
     "group_lean": LeanGroupObservation,
     "group_eta": EtaGroupObservation,
 }
+OBSERVATIONS = {"paper": PaperObservation, **GROUP_OBSERVATIONS}

@@ -206,7 +206,7 @@ class DQNConfig:
         if self.idle_only_when_quiet and self.observation == "paper" and not self.cars:
             raise fail(
                 "--hp idle_only_when_quiet",
-                "needs --hp observation=group, group_lean or group_eta",
+                f"needs --hp observation={' or '.join(o for o in OBSERVATIONS if o != 'paper')}",
                 self.observation,
             )
         if self.park_when_covered and not self.idle_only_when_quiet:
