@@ -135,9 +135,31 @@ def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_pat
     joined = load_model(out)
     assert [r["hyperparameters"]["seed"] for r in runs] == [0, 3]
     assert joined["members"] == [
-        {"seed": r["hyperparameters"]["seed"], "step": r["step"]} for r in runs
+        {"seed": r["hyperparameters"]["seed"], "step": r["step"], "versions": r["versions"]}
+        for r in runs
     ]
     assert len(joined["networks"]) == 2
+
+
+def test_a_checkpoint_records_the_processor_it_was_trained_on():
+    """Training's float results depend on the kernels torch picks for the processor, so
+    ``versions`` names both (``x86_64 AVX2, AMD EPYC``); the model name is
+    ``/proc/cpuinfo``'s where Linux has one."""
+    import platform
+    from pathlib import Path
+
+    from baselines.dqn.checkpoint import cpu_model, versions
+
+    recorded = versions()
+    assert set(recorded) == {"egcs", "torch", "numpy", "python", "cpu"}
+    capability = torch.backends.cpu.get_cpu_capability()
+    assert recorded["cpu"] == f"{platform.machine()} {capability}, {cpu_model()}"
+    info = Path("/proc/cpuinfo")
+    lines = info.read_text().splitlines() if info.is_file() else []
+    names = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]
+    if not names:
+        pytest.skip("no model name in /proc/cpuinfo here")
+    assert cpu_model() == names[0]
 
 
 def test_shipping_a_run_stores_its_model_compact(tmp_path, monkeypatch):

@@ -27,6 +27,9 @@ MODEL, STATE, LOG = "model.pt", "state.pt", "log.csv"
 
 
 def versions() -> dict[str, str]:
+    """What a run was trained with: the packages, and the processor with the kernels torch
+    picks for it (``x86_64 AVX2, AMD EPYC``). Float results differ between kernels, so the
+    same code and settings train the same networks bit for bit only on the same ``cpu``."""
     import egcs
 
     return {
@@ -34,7 +37,21 @@ def versions() -> dict[str, str]:
         "torch": str(torch.__version__),
         "numpy": np.__version__,
         "python": platform.python_version(),
+        "cpu": f"{platform.machine()} {torch.backends.cpu.get_cpu_capability()}, {cpu_model()}",
     }
+
+
+def cpu_model() -> str:
+    """The processor's model name (Linux's ``/proc/cpuinfo``; elsewhere what ``platform``
+    knows, or ``unknown``)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def save_atomic(obj: Any, path: Path) -> None:
@@ -83,7 +100,8 @@ def flat(settings: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     """One ``model.pt`` payload of several runs trained alike but for their seeds: its
     networks are theirs, run after run, played as the mean of their Q-values; its
-    ``members`` record each run's seed and kept step; the rest is the first run's. Runs
+    ``members`` record each run's seed, kept step and versions; the rest is the first run's
+    (``versions``: the joining's). Runs
     that differ in anything else they record (a hyperparameter an older file lacks as it
     was trained: ``recorded_hyperparameters``) are one :class:`ConfigError` line."""
     if len(payloads) < 2:
@@ -130,6 +148,8 @@ def compact(payload: dict[str, Any]) -> dict[str, Any]:
     return {**payload, "networks": [half(state) for state in payload["networks"]]}
 
 
-def member(payload: dict[str, Any]) -> dict[str, int]:
-    """What an ensemble records of one run: its seed and the step its networks were kept."""
-    return {"seed": payload["hyperparameters"]["seed"], "step": payload["step"]}
+def member(payload: dict[str, Any]) -> dict[str, Any]:
+    """What an ensemble records of one run: its seed, the step its networks were kept and
+    what it was trained with (``versions``; an older file lacks them)."""
+    recorded = {"seed": payload["hyperparameters"]["seed"], "step": payload["step"]}
+    return {**recorded, "versions": payload["versions"]} if "versions" in payload else recorded
