@@ -350,6 +350,12 @@ class EtaGroupObservation(LeanGroupObservation):
 
     arrivals: ClassVar[bool] = True
 
+    def __init__(self, config: Config) -> None:
+        # given as a class rather than by name, the building is checked as load_config
+        # checks the name: destination control is refused in one line
+        config.replace({"env.observation": "group_eta"})
+        super().__init__(config)
+
 
 @mypyc_attr(allow_interpreted_subclasses=True)
 class GlobalState:

@@ -11,7 +11,7 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 
 import egcs
 from baselines import RandomPolicy
-from egcs.observations import GroupObservation
+from egcs.observations import EtaGroupObservation, GroupObservation
 from egcs.sim import Action
 
 SMALL_DAY = {"traffic.profile": "uniform", "traffic.rate_per_s": 0.05, "traffic.duration_s": 600}
@@ -413,6 +413,8 @@ def test_group_eta_gives_each_car_its_estimated_arrival_at_every_lit_call():
         assert np.array_equal(state[i * own : (i + 1) * own], obs[agent]["observation"][:own])
     with pytest.raises(ValueError, match=r"env\.observation: group_eta .*\(got 'group_eta'\)"):
         egcs.load_config("up_peak_dcs", overrides={"env.observation": "group_eta"})
+    with pytest.raises(ValueError, match=r"env\.observation: group_eta .*\(got 'group_eta'\)"):
+        egcs.parallel_env(egcs.load_config("up_peak_dcs"), observation=EtaGroupObservation)
 
 
 def test_discounted_reward_is_the_exact_integral_within_the_step():
