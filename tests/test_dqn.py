@@ -376,6 +376,31 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
         torch.set_num_threads(threads)
 
 
+def test_the_learning_rate_falls_linearly_to_zero_over_lr_decay_steps():
+    """``lr_decay_steps``: each gradient step's Adam step size is the learning rate times
+    ``1 - step / lr_decay_steps`` (0 from then on, when no weight moves any more)."""
+    import egcs
+    from baselines.dqn.config import DQNConfig
+    from baselines.dqn.train import Run, decayed
+
+    assert [decayed(2.0, s, 400) for s in (0, 100, 400, 500)] == [2.0, 1.5, 0.0, 0.0]
+    assert decayed(2.0, 500, 0) == 2.0  # 0: it stays
+    short = {"traffic.rate_per_s": 0.05, "traffic.duration_s": 400, "env.end_s": 28200}
+    cfg = egcs.load_config("paper", {"building.cars": 2, "traffic.profile": "uniform", **short})
+    hp = DQNConfig(num_envs=2, hidden=(16,), batch_size=16, learning_starts=32, overlap=False)
+    run = Run(cfg, dataclasses.replace(hp, lr_decay_steps=200))
+    rates = []
+    for _ in range(120):
+        run.vector_step(eps=0.5)  # without overlap, its gradient step follows its step
+        if run.buffers[0].size >= hp.learning_starts:  # a gradient step was taken
+            rates.append((run.step, run.learner.optimizers[0].param_groups[0]["lr"]))
+    assert rates[0][0] < 200 <= rates[-1][0]
+    assert all(lr == decayed(1e-4, step, 200) for step, lr in rates)
+    frozen = [p.detach().clone() for p in run.networks[0].parameters()]
+    run.vector_step(eps=0.5)  # at a rate of 0
+    assert same_tensors(frozen, list(run.networks[0].parameters()))
+
+
 def test_a_held_out_day_without_passengers_is_left_out_of_the_score(tmp_path, capsys):
     """Seeds 2 and 3 draw empty days of this traffic, seed 1 two passengers: the score
     over days 1, 2 is day 1's, and a run whose every held-out day is empty is refused

@@ -45,6 +45,7 @@ RANGES = {
     "margin": (0.0, INF, (True, False)),
     "margin_weight": (0.0, INF, (True, False)),
     "margin_decay_steps": (0, INF, (True, False)),
+    "lr_decay_steps": (0, INF, (True, False)),
     "eval_every": (1, INF, (True, False)),
     "eval_worst_weight": (0.0, INF, (True, False)),
     "torch_threads": (1, INF, (True, False)),
@@ -80,6 +81,9 @@ class DQNConfig:
     """Discount per simulated second: a transition spanning dt seconds is discounted γ^dt."""
     learning_rate: float = 1e-4
     """Adam step size."""
+    lr_decay_steps: int = 0
+    """Building steps over which the learning rate falls linearly to 0, so that the last
+    checkpoints differ less from one another (0: it stays)."""
     buffer_size: int = 100_000
     """Replay capacity in transitions (per network)."""
     priority_alpha: float = 0.0

@@ -32,6 +32,8 @@ Batch = dict[str, torch.Tensor]
 #: What a gradient step gives back: the last network's loss and mean Q of the taken
 #: actions, and each network's absolute TD errors on its batch (``Learner.update``).
 Update = tuple[float, float, dict[int, np.ndarray]]
+#: A gradient step's margin-loss weight and learning rate (``Learner.update``).
+Weights = tuple[float, float]
 
 
 class Learner:
@@ -55,33 +57,36 @@ class Learner:
             torch.optim.Adam(q.parameters(), lr=learning_rate, foreach=True) for q in networks
         ]
         self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
-        self.pending: tuple[dict[int, Batch], float] | None = None
+        self.pending: tuple[dict[int, Batch], Weights] | None = None
 
-    def update(self, batches: dict[int, Batch], margin_weight: float) -> Update:
-        """One gradient step of network ``k`` on ``batches[k]`` for each key; returns the
-        last one's loss and mean Q of the taken actions, and each batch's absolute TD
-        errors by ``k``."""
+    def update(self, batches: dict[int, Batch], weights: Weights) -> Update:
+        """One gradient step of network ``k`` on ``batches[k]`` for each key, at this
+        step's margin weight and learning rate; returns the last one's loss and mean Q of
+        the taken actions, and each batch's absolute TD errors by ``k``."""
+        margin_weight, learning_rate = weights
         loss = mean_q = float("nan")
         td_errors = {}
         for k, batch in batches.items():
-            q, target = self.q[k], self.q_target[k]
+            q, target, optimizer = self.q[k], self.q_target[k], self.optimizers[k]
+            for group in optimizer.param_groups:
+                group["lr"] = learning_rate
             loss, mean_q, td_errors[k] = td_update(
-                q, target, self.optimizers[k], batch, self.max_grad_norm, self.margin, margin_weight
+                q, target, optimizer, batch, self.max_grad_norm, self.margin, margin_weight
             )
             soft_update(target, q, self.tau)
         return loss, mean_q, td_errors
 
-    def start(self, batches: dict[int, Batch], margin_weight: float) -> None:
+    def start(self, batches: dict[int, Batch], weights: Weights) -> None:
         """Take the batches of one gradient step (done by ``finish``)."""
-        self.pending = (batches, margin_weight)
+        self.pending = (batches, weights)
 
     def finish(self) -> Update | None:
         """Do the started gradient step; its ``Update``, or None if none was started."""
         if self.pending is None:
             return None
-        batches, margin_weight = self.pending
+        batches, weights = self.pending
         self.pending = None
-        return self.update(batches, margin_weight) if batches else None
+        return self.update(batches, weights) if batches else None
 
     def state(self) -> dict[str, list[dict[str, Any]]]:
         """The targets' and optimizers' state (the online networks are the caller's)."""
@@ -131,7 +136,7 @@ class LearnerProcess:
         child.close()
         self.receive()  # ready: torch imported, so no gradient step waits for that
 
-    def start(self, batches: dict[int, Batch], margin_weight: float) -> None:
+    def start(self, batches: dict[int, Batch], weights: Weights) -> None:
         """Hand the child one gradient step per network in ``batches``; returns at once."""
         if not batches:
             return
@@ -139,7 +144,7 @@ class LearnerProcess:
         for k, batch in batches.items():
             for key, value in batch.items():
                 self.batches[k][key].copy_(value)
-        self.send("update", list(batches), margin_weight)
+        self.send("update", list(batches), weights)
         self.started = True
 
     def finish(self) -> Update | None:

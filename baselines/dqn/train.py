@@ -132,6 +132,12 @@ def make_vec_env(config: Config, hp: DQNConfig):
     return ss.concat_vec_envs_v1(vec, hp.num_envs, num_cpus=0, base_class="gymnasium")
 
 
+def decayed(value: float, step: int, decay_steps: int) -> float:
+    """``value`` falling linearly to 0 over ``decay_steps`` building steps, 0 after them
+    (``decay_steps`` 0: it stays)."""
+    return value * max(0.0, 1.0 - step / decay_steps) if decay_steps else value
+
+
 def epsilon(hp: DQNConfig, step: int) -> float:
     """Linear from ``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_steps``."""
     frac = min(1.0, step / max(1, hp.epsilon_decay_steps))
@@ -339,9 +345,10 @@ class Run:
         transitions, on a batch of those stored so far (done by ``finish_learning``, or
         meanwhile by the learner's process)."""
         hp = self.hp
-        margin_weight = hp.margin_weight if hp.margin else 0.0
-        if hp.margin_decay_steps:
-            margin_weight *= max(0.0, 1.0 - self.step / hp.margin_decay_steps)
+        margin_weight = decayed(
+            hp.margin_weight if hp.margin else 0.0, self.step, hp.margin_decay_steps
+        )
+        learning_rate = decayed(hp.learning_rate, self.step, hp.lr_decay_steps)
         rise = min(1.0, self.step / hp.priority_beta_steps)
         beta = hp.priority_beta + (1.0 - hp.priority_beta) * rise
         batches = {}
@@ -349,7 +356,7 @@ class Run:
             if buf.size >= hp.learning_starts:
                 sample = buf.sample(hp.batch_size, self.rng, beta)
                 batches[k] = {key: torch.as_tensor(v) for key, v in sample.items()}
-        (self.remote or self.learner).start(batches, margin_weight)
+        (self.remote or self.learner).start(batches, (margin_weight, learning_rate))
 
     def finish_learning(self) -> None:
         """Collect the started gradient step, and give prioritized buffers its errors."""
