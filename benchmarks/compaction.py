@@ -40,13 +40,15 @@ def reference_file(folder: Path, name: str) -> Path:
 
 def same_networks(shipped: dict, reference: dict) -> bool:
     """Whether ``shipped`` is ``reference`` compacted: the same kept networks."""
-    kept = (shipped.get("members"), shipped["step"]) == (
-        reference.get("members"),
-        reference["step"],
-    )
+
+    def kept(payload: dict) -> tuple[list[tuple[int, int]], int]:
+        """Its runs' seeds and kept steps (not what trained them), and its own step."""
+        return [(m["seed"], m["step"]) for m in payload.get("members", [])], payload["step"]
+
+    same_steps = kept(shipped) == kept(reference)
     ours, theirs = shipped["networks"], compact(reference)["networks"]
     return (
-        kept
+        same_steps
         and len(ours) == len(theirs)
         and all(
             a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)

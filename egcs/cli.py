@@ -257,7 +257,7 @@ def checkpoints(command: str) -> ModuleType:
     return checkpoint
 
 
-def listed(members: list[dict[str, int]], key: str) -> str:
+def listed(members: list[dict[str, Any]], key: str) -> str:
     """An ensemble's members' ``key`` (seed or step), comma-separated."""
     return ", ".join(str(m[key]) for m in members)
 

@@ -311,6 +311,14 @@ class Config:
         return config_from_dict(data, source=self.source)
 
 
+def require_conventional_hall_calls(building: BuildingConfig) -> None:
+    """``group_eta``'s condition (checked here for its name, and by the class itself):
+    it estimates arrivals at hall calls, which destination control does not have."""
+    if building.hall_calls != "conventional":
+        what = "group_eta estimates arrivals at hall calls: needs building.hall_calls: conventional"
+        raise fail("env.observation", what, "group_eta")
+
+
 # --- building a Config from data ------------------------------------------------------
 
 
@@ -368,9 +376,8 @@ def _check_consistency(cfg: Config) -> None:
     if b.hall_calls == "conventional" and e.assigner != "etd":
         what = "assigns passengers to cars only under building.hall_calls: destination"
         raise fail("env.assigner", what, e.assigner)
-    if b.hall_calls == "destination" and e.observation == "group_eta":
-        what = "group_eta estimates arrivals at hall calls: needs building.hall_calls: conventional"
-        raise fail("env.observation", what, e.observation)
+    if e.observation == "group_eta":
+        require_conventional_hall_calls(b)
     if b.hall_calls == "destination" and e.hall_sensing != "counts":
         what = "destination control registers every passenger: it needs counts"
         raise fail("env.hall_sensing", what, e.hall_sensing)

@@ -83,7 +83,7 @@ from gymnasium import spaces
 from mypy_extensions import mypyc_attr
 
 from egcs.assign import etd_estimates
-from egcs.config import Config
+from egcs.config import Config, require_conventional_hall_calls
 from egcs.routes import Stop, riders_route
 from egcs.sim import (
     NOMINAL_PASSENGER_KG,
@@ -351,9 +351,7 @@ class EtaGroupObservation(LeanGroupObservation):
     arrivals: ClassVar[bool] = True
 
     def __init__(self, config: Config) -> None:
-        # given as a class rather than by name, the building is checked as load_config
-        # checks the name: destination control is refused in one line
-        config.replace({"env.observation": "group_eta"})
+        require_conventional_hall_calls(config.building)  # also when given as a class, not by name
         super().__init__(config)
 
 

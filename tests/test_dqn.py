@@ -342,7 +342,8 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
     hp = DQNConfig(
         algo=algo, num_envs=2, hidden=(16,), batch_size=16, learning_starts=32, eval_seeds=(1, 2, 3)
     )
-    hp = dataclasses.replace(hp, priority_alpha=alpha)
+    # the learning rate falls over the 300 steps, so the child must take each step's
+    hp = dataclasses.replace(hp, priority_alpha=alpha, lr_decay_steps=400)
     threads = torch.get_num_threads()
     torch.set_num_threads(hp.torch_threads)  # as the child's
     runs = [Run(cfg, hp), Run(cfg, hp)]  # with hp.overlap: the same order of work

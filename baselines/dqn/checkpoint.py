@@ -100,10 +100,10 @@ def flat(settings: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     """One ``model.pt`` payload of several runs trained alike but for their seeds: its
     networks are theirs, run after run, played as the mean of their Q-values; its
-    ``members`` record each run's seed, kept step and versions; the rest is the first run's
-    (``versions``: the joining's). Runs
-    that differ in anything else they record (a hyperparameter an older file lacks as it
-    was trained: ``recorded_hyperparameters``) are one :class:`ConfigError` line."""
+    ``members`` record each run's seed, kept step and ``versions`` (what trained it); the
+    rest is the first run's, but ``versions``, which are the joining's. Runs that differ in
+    anything else they record (a hyperparameter an older file lacks as it was trained:
+    ``recorded_hyperparameters``) are one :class:`ConfigError` line."""
     if len(payloads) < 2:
         raise fail("ensemble", "needs two runs or more", len(payloads))
 

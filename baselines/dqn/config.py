@@ -82,8 +82,8 @@ class DQNConfig:
     learning_rate: float = 1e-4
     """Adam step size."""
     lr_decay_steps: int = 0
-    """Building steps over which the learning rate falls linearly to 0, so that the last
-    checkpoints differ less from one another (0: it stays)."""
+    """Building steps over which Adam's step size falls linearly from ``learning_rate``
+    to 0, where it then stays (0: it stays at ``learning_rate``)."""
     buffer_size: int = 100_000
     """Replay capacity in transitions (per network)."""
     priority_alpha: float = 0.0

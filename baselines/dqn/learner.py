@@ -18,7 +18,7 @@ import sys
 import traceback
 import types
 from collections.abc import Callable
-from typing import Any, NoReturn
+from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
 import torch
@@ -32,21 +32,26 @@ Batch = dict[str, torch.Tensor]
 #: What a gradient step gives back: the last network's loss and mean Q of the taken
 #: actions, and each network's absolute TD errors on its batch (``Learner.update``).
 Update = tuple[float, float, dict[int, np.ndarray]]
-#: A gradient step's margin-loss weight and learning rate (``Learner.update``).
-Weights = tuple[float, float]
+
+
+class StepSettings(NamedTuple):
+    """What one gradient step takes besides its batches (``Learner.update``)."""
+
+    margin_weight: float  # of the margin loss beside the TD loss
+    learning_rate: float  # Adam's step size
 
 
 class Learner:
     """The networks (one shared, or one per car) and what trains them.
 
-    Arguments: ``networks`` the online Q-networks; ``learning_rate`` Adam's step size;
-    ``max_grad_norm`` the clipping norm; ``tau`` the Polyak rate per gradient step;
-    ``margin`` DQfD's margin (``baselines.dqn.network.margin_loss``)."""
+    Arguments: ``networks`` the online Q-networks; ``max_grad_norm`` the clipping norm;
+    ``tau`` the Polyak rate per gradient step; ``margin`` DQfD's margin
+    (``baselines.dqn.network.margin_loss``). Each step brings its own margin weight and
+    learning rate (:class:`StepSettings`)."""
 
     def __init__(
         self,
         networks: list[QNetwork],
-        learning_rate: float,
         max_grad_norm: float,
         tau: float,
         margin: float,
@@ -54,39 +59,39 @@ class Learner:
         self.q = networks
         self.q_target = [copy.deepcopy(q) for q in networks]
         self.optimizers = [
-            torch.optim.Adam(q.parameters(), lr=learning_rate, foreach=True) for q in networks
+            torch.optim.Adam(q.parameters(), foreach=True)
+            for q in networks  # lr: each step's
         ]
         self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
-        self.pending: tuple[dict[int, Batch], Weights] | None = None
+        self.pending: tuple[dict[int, Batch], StepSettings] | None = None
 
-    def update(self, batches: dict[int, Batch], weights: Weights) -> Update:
-        """One gradient step of network ``k`` on ``batches[k]`` for each key, at this
-        step's margin weight and learning rate; returns the last one's loss and mean Q of
-        the taken actions, and each batch's absolute TD errors by ``k``."""
-        margin_weight, learning_rate = weights
+    def update(self, batches: dict[int, Batch], settings: StepSettings) -> Update:
+        """One gradient step of network ``k`` on ``batches[k]`` for each key, with
+        ``settings``' margin weight and learning rate; returns the last one's loss and mean
+        Q of the taken actions, and each batch's absolute TD errors by ``k``."""
         loss = mean_q = float("nan")
         td_errors = {}
         for k, batch in batches.items():
             q, target, optimizer = self.q[k], self.q_target[k], self.optimizers[k]
             for group in optimizer.param_groups:
-                group["lr"] = learning_rate
+                group["lr"] = settings.learning_rate
             loss, mean_q, td_errors[k] = td_update(
-                q, target, optimizer, batch, self.max_grad_norm, self.margin, margin_weight
+                q, target, optimizer, batch, self.max_grad_norm, self.margin, settings.margin_weight
             )
             soft_update(target, q, self.tau)
         return loss, mean_q, td_errors
 
-    def start(self, batches: dict[int, Batch], weights: Weights) -> None:
+    def start(self, batches: dict[int, Batch], settings: StepSettings) -> None:
         """Take the batches of one gradient step (done by ``finish``)."""
-        self.pending = (batches, weights)
+        self.pending = (batches, settings)
 
     def finish(self) -> Update | None:
         """Do the started gradient step; its ``Update``, or None if none was started."""
         if self.pending is None:
             return None
-        batches, weights = self.pending
+        batches, settings = self.pending
         self.pending = None
-        return self.update(batches, weights) if batches else None
+        return self.update(batches, settings) if batches else None
 
     def state(self) -> dict[str, list[dict[str, Any]]]:
         """The targets' and optimizers' state (the online networks are the caller's)."""
@@ -136,7 +141,7 @@ class LearnerProcess:
         child.close()
         self.receive()  # ready: torch imported, so no gradient step waits for that
 
-    def start(self, batches: dict[int, Batch], weights: Weights) -> None:
+    def start(self, batches: dict[int, Batch], settings: StepSettings) -> None:
         """Hand the child one gradient step per network in ``batches``; returns at once."""
         if not batches:
             return
@@ -144,7 +149,7 @@ class LearnerProcess:
         for k, batch in batches.items():
             for key, value in batch.items():
                 self.batches[k][key].copy_(value)
-        self.send("update", list(batches), weights)
+        self.send("update", list(batches), settings)
         self.started = True
 
     def finish(self) -> Update | None:

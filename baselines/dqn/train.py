@@ -38,7 +38,7 @@ from baselines.dqn.checkpoint import (
     versions,
 )
 from baselines.dqn.config import DQNConfig
-from baselines.dqn.learner import Learner, LearnerProcess
+from baselines.dqn.learner import Learner, LearnerProcess, StepSettings
 from baselines.dqn.lookahead import LookaheadGuide
 from baselines.dqn.network import QNetwork, masked_argmax
 from baselines.dqn.parking import QuietParking
@@ -167,7 +167,7 @@ class Run:
         networks = [
             QNetwork(space.low, space.high, n_actions, hp.hidden, hp.dueling) for _ in range(n_nets)
         ]
-        self.learner = Learner(networks, hp.learning_rate, hp.max_grad_norm, hp.tau, hp.margin)
+        self.learner = Learner(networks, hp.max_grad_norm, hp.tau, hp.margin)
         self.remote: LearnerProcess | None = None  # the learner's process, while training
         self.guides = [self.make_guide(env.unwrapped) for env in self.buildings if hp.guide]
         layout = self.buildings[0].observe.layout
@@ -356,7 +356,7 @@ class Run:
             if buf.size >= hp.learning_starts:
                 sample = buf.sample(hp.batch_size, self.rng, beta)
                 batches[k] = {key: torch.as_tensor(v) for key, v in sample.items()}
-        (self.remote or self.learner).start(batches, (margin_weight, learning_rate))
+        (self.remote or self.learner).start(batches, StepSettings(margin_weight, learning_rate))
 
     def finish_learning(self) -> None:
         """Collect the started gradient step, and give prioritized buffers its errors."""
