@@ -379,11 +379,14 @@ def test_the_learner_process_trains_what_one_process_trains_in_the_same_order(al
 
 def test_the_learning_rate_falls_linearly_to_zero_over_lr_decay_steps():
     """``lr_decay_steps``: each gradient step's Adam step size is the learning rate times
-    ``1 - step / lr_decay_steps`` (0 from then on, when no weight moves any more)."""
+    ``1 - step / lr_decay_steps`` (0 from then on, when no weight moves any more); the
+    same ``ramp`` schedules ε and β."""
     import egcs
     from baselines.dqn.config import DQNConfig
-    from baselines.dqn.train import Run, decayed
+    from baselines.dqn.train import Run, decayed, ramp
 
+    assert [ramp(1.0, 0.5, s, 100) for s in (0, 50, 100, 500)] == [1.0, 0.75, 0.5, 0.5]
+    assert ramp(1.0, 0.5, 1, 0) == 0.5  # over 0 steps: at the end at once
     assert [decayed(2.0, s, 400) for s in (0, 100, 400, 500)] == [2.0, 1.5, 0.0, 0.0]
     assert decayed(2.0, 500, 0) == 2.0  # 0: it stays
     short = {"traffic.rate_per_s": 0.05, "traffic.duration_s": 400, "env.end_s": 28200}

@@ -10,7 +10,7 @@ import sys
 import pytest
 import torch
 
-from baselines.dqn.checkpoint import halved, load_model, member
+from baselines.dqn.checkpoint import halved, load_model, member, versions
 from baselines.policy import check_policy_name, config_for, make_policy, run_episode, shipped_models
 from egcs.cli import main
 from egcs.config import ConfigError, bundled_configs, load_config
@@ -134,6 +134,7 @@ def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_pat
     runs = [load_model(out / f"seed_{seed}") for seed in (0, 3)]
     joined = load_model(out)
     assert [r["hyperparameters"]["seed"] for r in runs] == [0, 3]
+    assert all(r["versions"] == versions() for r in runs)  # the processor's kernels too
     assert joined["members"] == [
         {"seed": r["hyperparameters"]["seed"], "step": r["step"], "versions": r["versions"]}
         for r in runs
@@ -148,12 +149,16 @@ def test_a_checkpoint_records_the_processor_it_was_trained_on():
     import platform
     from pathlib import Path
 
-    from baselines.dqn.checkpoint import cpu_model, versions
+    from baselines.dqn.checkpoint import cpu_model
 
     recorded = versions()
     assert set(recorded) == {"egcs", "torch", "numpy", "python", "cpu"}
-    capability = torch.backends.cpu.get_cpu_capability()
-    assert recorded["cpu"] == f"{platform.machine()} {capability}, {cpu_model()}"
+    machine, capability, model = recorded["cpu"].split(" ", 2)
+    assert (machine, capability) == (
+        platform.machine(),
+        torch.backends.cpu.get_cpu_capability() + ",",
+    )
+    assert model == cpu_model() != ""
     info = Path("/proc/cpuinfo")
     lines = info.read_text().splitlines() if info.is_file() else []
     names = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]

@@ -150,6 +150,6 @@ def compact(payload: dict[str, Any]) -> dict[str, Any]:
 
 def member(payload: dict[str, Any]) -> dict[str, Any]:
     """What an ensemble records of one run: its seed, the step its networks were kept and
-    what it was trained with (``versions``; an older file lacks them)."""
-    recorded = {"seed": payload["hyperparameters"]["seed"], "step": payload["step"]}
-    return {**recorded, "versions": payload["versions"]} if "versions" in payload else recorded
+    what it was trained with (its ``versions``)."""
+    seed = payload["hyperparameters"]["seed"]
+    return {"seed": seed, "step": payload["step"], "versions": payload["versions"]}

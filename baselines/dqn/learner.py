@@ -58,10 +58,8 @@ class Learner:
     ) -> None:
         self.q = networks
         self.q_target = [copy.deepcopy(q) for q in networks]
-        self.optimizers = [
-            torch.optim.Adam(q.parameters(), foreach=True)
-            for q in networks  # lr: each step's
-        ]
+        # no learning rate here: each step sets its own (StepSettings)
+        self.optimizers = [torch.optim.Adam(q.parameters(), foreach=True) for q in networks]
         self.max_grad_norm, self.tau, self.margin = max_grad_norm, tau, margin
         self.pending: tuple[dict[int, Batch], StepSettings] | None = None
 

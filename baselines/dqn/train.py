@@ -132,16 +132,21 @@ def make_vec_env(config: Config, hp: DQNConfig):
     return ss.concat_vec_envs_v1(vec, hp.num_envs, num_cpus=0, base_class="gymnasium")
 
 
+def ramp(start: float, end: float, step: int, steps: int) -> float:
+    """Linear from ``start`` to ``end`` over ``steps`` building steps, ``end`` after them
+    (the schedules of ε, prioritized replay's β and the decays)."""
+    return start + (end - start) * min(1.0, step / max(1, steps))
+
+
 def decayed(value: float, step: int, decay_steps: int) -> float:
     """``value`` falling linearly to 0 over ``decay_steps`` building steps, 0 after them
     (``decay_steps`` 0: it stays)."""
-    return value * max(0.0, 1.0 - step / decay_steps) if decay_steps else value
+    return ramp(value, 0.0, step, decay_steps) if decay_steps else value
 
 
 def epsilon(hp: DQNConfig, step: int) -> float:
     """Linear from ``epsilon_start`` to ``epsilon_end`` over ``epsilon_decay_steps``."""
-    frac = min(1.0, step / max(1, hp.epsilon_decay_steps))
-    return hp.epsilon_start + (hp.epsilon_end - hp.epsilon_start) * frac
+    return ramp(hp.epsilon_start, hp.epsilon_end, step, hp.epsilon_decay_steps)
 
 
 class Run:
@@ -349,8 +354,7 @@ class Run:
             hp.margin_weight if hp.margin else 0.0, self.step, hp.margin_decay_steps
         )
         learning_rate = decayed(hp.learning_rate, self.step, hp.lr_decay_steps)
-        rise = min(1.0, self.step / hp.priority_beta_steps)
-        beta = hp.priority_beta + (1.0 - hp.priority_beta) * rise
+        beta = ramp(hp.priority_beta, 1.0, self.step, hp.priority_beta_steps)
         batches = {}
         for k, buf in enumerate(self.buffers):
             if buf.size >= hp.learning_starts:
