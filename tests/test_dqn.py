@@ -652,6 +652,7 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
         ("guide_share=2", "--hp guide_share: must be in [0, 1] (got 2.0)"),
         ("eval_every=0", "--hp eval_every: must be in [1, inf) (got 0)"),
         ("num_envs=0", "--hp num_envs: must be in [1, inf) (got 0)"),
+        ("other_cars_embed=-1", "--hp other_cars_embed: must be in [0, inf) (got -1)"),
         ("eval_seeds=[]", "--hp eval_seeds: must name at least one held-out day (got [])"),
         (
             "guide=etaa",
@@ -686,6 +687,68 @@ def test_park_when_covered_without_the_parking_rule_is_refused():
     assert str(refused.value) == (
         "--hp park_when_covered: needs --hp idle_only_when_quiet=true (got true)"
     )
+
+
+@pytest.mark.parametrize("given", [{"observation": "paper"}, {"cars": "eta"}])
+def test_the_other_cars_embedding_needs_a_group_observation_of_the_cars(given):
+    from baselines.dqn.config import DQNConfig
+    from egcs.config import ConfigError
+
+    with pytest.raises(ConfigError) as refused:
+        DQNConfig(other_cars_embed=8, idle_only_when_quiet=False, **given).check()
+    assert str(refused.value) == (
+        "--hp other_cars_embed: encodes the other cars of a group observation, "
+        "with no --hp cars (got 8)"
+    )
+
+
+def test_the_other_cars_enter_the_network_as_a_set():
+    """With ``other_cars_embed`` the other cars' blocks of a ``group`` observation are
+    encoded alike and summed: Q does not depend on the order they are listed in."""
+    import egcs
+    from baselines.dqn.network import OtherCars, q_network
+
+    env = egcs.parallel_env("office_4car", overrides={"env.observation": "group_lean"})
+    layout, own = env.unwrapped.observe.layout, env.unwrapped.observe.own
+    others = OtherCars.of(layout)
+    start = layout.index("other_1_position")
+    assert others == (start, 3, own)
+    assert layout[start + 2 * own : start + 3 * own] == [f"other_3_{x}" for x in layout[:own]]
+    assert OtherCars.of(layout[:start]) is None  # one car: nobody else
+    space = env.observation_space(env.possible_agents[0])["observation"]
+    torch.manual_seed(0)
+    hp = {"hidden": (32,), "dueling": True}
+    setwise = q_network(space, 5, {**hp, "other_cars_embed": 16}, layout)
+    plain = q_network(space, 5, {**hp, "other_cars_embed": 0}, layout)
+    assert setwise.body[0].in_features == len(layout) - 3 * own + 16
+    assert plain.body[0].in_features == len(layout)
+    x = torch.as_tensor(np.stack([space.sample() for _ in range(4)]))
+    swapped = x.clone()  # the first and third other cars change places
+    first, third = slice(start, start + own), slice(start + 2 * own, start + 3 * own)
+    swapped[:, first], swapped[:, third] = x[:, third], x[:, first]
+    with torch.no_grad():
+        assert torch.allclose(setwise(swapped), setwise(x), atol=1e-6)
+        assert not torch.allclose(plain(swapped), plain(x), atol=1e-3)
+
+
+def test_a_run_with_the_other_cars_embedding_loads_and_evaluates(tmp_path, capsys):
+    import egcs
+    from baselines.dqn.policy import DQNPolicy
+    from baselines.policy import config_for
+    from egcs.config import parse_assignment
+
+    out = tmp_path / "set"
+    assert train(out, "shared", 200, "--hp", "other_cars_embed=8") == 0
+    small = egcs.load_config("paper", dict(map(parse_assignment, SMALL[3::2])))
+    env = egcs.parallel_env(config_for(f"dqn:{out}", small))
+    (net,) = DQNPolicy.load(out, env).networks
+    stored = torch.load(out / "model.pt", weights_only=True)["networks"][0]
+    assert net.embed[0].in_features == env.unwrapped.observe.own  # the one other car's block
+    assert torch.equal(net.embed[0].weight, stored["embed.0.weight"])
+    capsys.readouterr()
+    args = ["evaluate", *SMALL, "--policies", f"dqn:{out}", "--seeds", "0:1", "--json"]
+    assert main([*args, "--workers", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["policies"][f"dqn:{out}"]["mean"]["passengers"] > 0
 
 
 def test_tensorboard_logging_or_a_clear_error(tmp_path, capsys):

@@ -46,6 +46,7 @@ RANGES = {
     "margin_weight": (0.0, INF, (True, False)),
     "margin_decay_steps": (0, INF, (True, False)),
     "lr_decay_steps": (0, INF, (True, False)),
+    "other_cars_embed": (0, INF, (True, False)),
     "eval_every": (1, INF, (True, False)),
     "eval_worst_weight": (0.0, INF, (True, False)),
     "torch_threads": (1, INF, (True, False)),
@@ -132,6 +133,10 @@ class DQNConfig:
     """Widths of the hidden layers."""
     dueling: bool = True
     """Split the head into state value and action advantages."""
+    other_cars_embed: int = 0
+    """Encode each other car's block of a ``group`` observation with one shared layer of
+    this many units and feed the MLP their sum (:class:`~baselines.dqn.network.QNetwork`),
+    so the other cars are a set (0: the whole observation enters the MLP as it is)."""
     guide: str = "eta"
     """Dispatcher that exploration leans on ("" for none): an exploring car takes its
     action with chance ``guide_share``, else a uniform legal action (an exploring
@@ -218,6 +223,12 @@ class DQNConfig:
                 "--hp park_when_covered",
                 "needs --hp idle_only_when_quiet=true",
                 self.park_when_covered,
+            )
+        if self.other_cars_embed and (self.cars or self.observation == "paper"):
+            raise fail(
+                "--hp other_cars_embed",
+                "encodes the other cars of a group observation, with no --hp cars",
+                self.other_cars_embed,
             )
         learned_guide = self.guide.startswith("dqn:")
         if self.guide and not learned_guide and self.guide not in FACTORIES:

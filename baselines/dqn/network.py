@@ -2,9 +2,32 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
+
 import numpy as np
 import torch
+from gymnasium import spaces
 from torch import nn
+
+
+class OtherCars(NamedTuple):
+    """Where an observation holds the other cars' blocks: ``count`` blocks of ``width``
+    features each, one after another from index ``start``."""
+
+    start: int
+    count: int
+    width: int
+
+    @classmethod
+    def of(cls, layout: Sequence[str]) -> OtherCars | None:
+        """The other cars' blocks in a ``group`` layout (``other_J_FEATURE``, J = 1..n-1
+        in order), or None where there are none (one car, or another encoding)."""
+        at = [i for i, name in enumerate(layout) if name.startswith("other_")]
+        if not at:
+            return None
+        width = sum(name.startswith("other_1_") for name in layout)
+        return cls(at[0], len(at) // width, width)
 
 
 class QNetwork(nn.Module):
@@ -12,7 +35,13 @@ class QNetwork(nn.Module):
     scaled to [0, 1] with the observation space's bounds (kept as buffers). With
     ``dueling`` the head splits into a state value and action advantages (Wang et al.
     2016): in a lift the value of a state (how many people wait) dwarfs the differences
-    between actions, and the split lets the net learn those differences directly."""
+    between actions, and the split lets the net learn those differences directly.
+
+    With ``others`` and ``embed`` > 0 the other cars' blocks do not enter the MLP as
+    they are: one layer (``embed`` ReLU units, the same weights for every other car)
+    encodes each, and the MLP reads the sum of the codes (Deep Sets, Zaheer et al.
+    2017). The other cars are then a set, as they are in the building: which of them is
+    listed first does not change Q, and what one learns about a car serves every slot."""
 
     def __init__(
         self,
@@ -21,13 +50,21 @@ class QNetwork(nn.Module):
         n_actions: int,
         hidden: tuple[int, ...],
         dueling: bool = False,
+        others: OtherCars | None = None,
+        embed: int = 0,
     ):
         super().__init__()
         self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
         span = np.where(high > low, high - low, 1.0)
         self.register_buffer("span", torch.as_tensor(span, dtype=torch.float32))
-        layers: list[nn.Module] = []
+        self.others = others if embed else None
         size = len(low)
+        if self.others is None:
+            self.embed = None
+        else:
+            self.embed = nn.Sequential(nn.Linear(self.others.width, embed), nn.ReLU())
+            size += embed - self.others.count * self.others.width
+        layers: list[nn.Module] = []
         for width in hidden:
             layers += [nn.Linear(size, width), nn.ReLU()]
             size = width
@@ -36,11 +73,28 @@ class QNetwork(nn.Module):
         self.value = nn.Linear(size, 1) if dueling else None
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        h = self.body((obs - self.low) / self.span)
+        x = (obs - self.low) / self.span
+        if self.others is not None:
+            start, count, width = self.others
+            end = start + count * width
+            codes = self.embed(x[:, start:end].reshape(len(x), count, width)).sum(dim=1)
+            x = torch.cat([x[:, :start], x[:, end:], codes], dim=1)
+        h = self.body(x)
         q = self.head(h)
         if self.value is None:
             return q
         return self.value(h) + q - q.mean(dim=1, keepdim=True)
+
+
+def q_network(
+    space: spaces.Box, n_actions: int, hp: Mapping[str, Any], layout: Sequence[str]
+) -> QNetwork:
+    """The network ``hp`` (:class:`~baselines.dqn.config.DQNConfig`'s fields) describes
+    for observations in ``space``, laid out as ``layout``: what training builds and what
+    a checkpoint is loaded into."""
+    others = OtherCars.of(layout)
+    hidden, dueling, embed = tuple(hp["hidden"]), hp["dueling"], hp["other_cars_embed"]
+    return QNetwork(space.low, space.high, n_actions, hidden, dueling, others, embed)
 
 
 class MeanQ(nn.Module):

@@ -17,7 +17,7 @@ from torch import nn
 
 from baselines.dqn.checkpoint import load_model
 from baselines.dqn.config import recorded_hyperparameters
-from baselines.dqn.network import MeanQ, QNetwork, masked_argmax
+from baselines.dqn.network import MeanQ, masked_argmax, q_network
 from baselines.dqn.parking import QuietParking
 from baselines.fit import check_fits
 from egcs.assign import DISPATCHER, car_agents
@@ -27,10 +27,10 @@ from egcs.sim import Action
 def build_networks(payload: dict[str, Any], space, n_actions: int) -> list[nn.Module]:
     """The checkpoint's networks, one shared or one per car; an ensemble's (``members``,
     its networks stored member after member) as the :class:`MeanQ` of its members'."""
-    hp = payload["hyperparameters"]
+    hp = recorded_hyperparameters(payload)
     nets = []
     for state in payload["networks"]:
-        net = QNetwork(space.low, space.high, n_actions, tuple(hp["hidden"]), hp["dueling"])
+        net = q_network(space, n_actions, hp, payload["layout"])
         net.load_state_dict(state)
         net.eval()
         nets.append(net)

@@ -40,7 +40,7 @@ from baselines.dqn.checkpoint import (
 from baselines.dqn.config import DQNConfig
 from baselines.dqn.learner import Learner, LearnerProcess, StepSettings
 from baselines.dqn.lookahead import LookaheadGuide
-from baselines.dqn.network import QNetwork, masked_argmax
+from baselines.dqn.network import QNetwork, masked_argmax, q_network
 from baselines.dqn.parking import QuietParking
 from baselines.dqn.policy import DQNPolicy
 from baselines.dqn.replay import ReplayBuffer
@@ -169,14 +169,13 @@ class Run:
         n_actions = self.vec.action_space.n
         self.deciding = np.array([info["deciding"] for info in self.infos], dtype=bool)
         n_nets = 1 if hp.algo == "shared" else self.n_learned
-        networks = [
-            QNetwork(space.low, space.high, n_actions, hp.hidden, hp.dueling) for _ in range(n_nets)
-        ]
+        layout = self.buildings[0].observe.layout
+        fields = dataclasses.asdict(hp)
+        networks = [q_network(space, n_actions, fields, layout) for _ in range(n_nets)]
         self.learner = Learner(networks, hp.max_grad_norm, hp.tau, hp.margin)
         self.remote: LearnerProcess | None = None  # the learner's process, while training
         self.guides = [self.make_guide(env.unwrapped) for env in self.buildings if hp.guide]
-        layout = self.buildings[0].observe.layout
-        self.parking = QuietParking.of(dataclasses.asdict(hp), layout, config.building.floors)
+        self.parking = QuietParking.of(fields, layout, config.building.floors)
         self.mask = self.masks(self.obs["observation"], self.obs["action_mask"])
         self.buffers = [
             ReplayBuffer(hp.buffer_size, space.shape[0], n_actions, hp.priority_alpha)
