@@ -714,7 +714,8 @@ def test_the_other_cars_enter_the_network_as_a_set():
     start = layout.index("other_1_position")
     assert others == (start, 3, own)
     assert layout[start + 2 * own : start + 3 * own] == [f"other_3_{x}" for x in layout[:own]]
-    assert OtherCars.of(layout[:start]) is None  # one car: nobody else
+    one_car = egcs.parallel_env("paper", overrides={"env.observation": "group_lean"})
+    assert OtherCars.of(one_car.unwrapped.observe.layout) is None  # nobody else
     space = env.observation_space(env.possible_agents[0])["observation"]
     torch.manual_seed(0)
     hp = {"hidden": (32,), "dueling": True}
@@ -729,6 +730,17 @@ def test_the_other_cars_enter_the_network_as_a_set():
     with torch.no_grad():
         assert torch.allclose(setwise(swapped), setwise(x), atol=1e-6)
         assert not torch.allclose(plain(swapped), plain(x), atol=1e-3)
+        changed = x.clone()  # but what the first other car does counts
+        changed[:, first] = 1 - x[:, first]
+        assert not torch.allclose(setwise(changed), setwise(x), atol=1e-3)
+
+
+def test_the_other_cars_embedding_needs_other_cars(tmp_path, capsys):
+    out = tmp_path / "x"
+    one_car = ["--set", "building.cars=1", "--hp", "observation=group_lean"]
+    assert train(out, "shared", 200, *one_car, "--hp", "other_cars_embed=8") == 2
+    message = "--hp other_cars_embed: needs a building of two cars or more (got 8)"
+    assert capsys.readouterr().err == f"error: {message}\n"
 
 
 def test_a_run_with_the_other_cars_embedding_loads_and_evaluates(tmp_path, capsys):

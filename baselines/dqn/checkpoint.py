@@ -22,7 +22,7 @@ from baselines.dqn.config import recorded_hyperparameters
 from egcs.config import ConfigError, fail, load_config
 
 FORMAT = "egcs-dqn/2"  # model.pt
-STATE_FORMAT = "egcs-dqn-state/7"  # state.pt: the pickled run, whose classes change
+STATE_FORMAT = "egcs-dqn-state/8"  # state.pt: the pickled run, whose classes change
 MODEL, STATE, LOG = "model.pt", "state.pt", "log.csv"
 
 

@@ -10,6 +10,8 @@ import torch
 from gymnasium import spaces
 from torch import nn
 
+from egcs.config import fail
+
 
 class OtherCars(NamedTuple):
     """Where an observation holds the other cars' blocks: ``count`` blocks of ``width``
@@ -21,13 +23,17 @@ class OtherCars(NamedTuple):
 
     @classmethod
     def of(cls, layout: Sequence[str]) -> OtherCars | None:
-        """The other cars' blocks in a ``group`` layout (``other_J_FEATURE``, J = 1..n-1
-        in order), or None where there are none (one car, or another encoding)."""
+        """The other cars' blocks in a ``group`` layout (``other_J_FEATURE``, J = 1..n-1,
+        each block the car's own features in order), or None where there are none."""
         at = [i for i, name in enumerate(layout) if name.startswith("other_")]
         if not at:
             return None
         width = sum(name.startswith("other_1_") for name in layout)
-        return cls(at[0], len(at) // width, width)
+        blocks = cls(at[0], len(at) // width, width)
+        expected = [f"other_{j}_{x}" for j in range(1, blocks.count + 1) for x in layout[:width]]
+        if layout[blocks.start : blocks.start + len(at)] != expected:
+            raise ValueError(f"the other cars' blocks are not one after another: {layout}")
+        return blocks
 
 
 class QNetwork(nn.Module):
@@ -37,8 +43,8 @@ class QNetwork(nn.Module):
     2016): in a lift the value of a state (how many people wait) dwarfs the differences
     between actions, and the split lets the net learn those differences directly.
 
-    With ``others`` and ``embed`` > 0 the other cars' blocks do not enter the MLP as
-    they are: one layer (``embed`` ReLU units, the same weights for every other car)
+    With ``others`` the other cars' blocks do not enter the MLP as they are: one layer
+    (``embed_units`` ReLU units, the same weights for every other car)
     encodes each, and the MLP reads the sum of the codes (Deep Sets, Zaheer et al.
     2017). The other cars are then a set, as they are in the building: which of them is
     listed first does not change Q, and what one learns about a car serves every slot."""
@@ -51,19 +57,18 @@ class QNetwork(nn.Module):
         hidden: tuple[int, ...],
         dueling: bool = False,
         others: OtherCars | None = None,
-        embed: int = 0,
+        embed_units: int = 0,
     ):
         super().__init__()
         self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
         span = np.where(high > low, high - low, 1.0)
         self.register_buffer("span", torch.as_tensor(span, dtype=torch.float32))
-        self.others = others if embed else None
+        self.others = others
+        self.embed = None
         size = len(low)
-        if self.others is None:
-            self.embed = None
-        else:
-            self.embed = nn.Sequential(nn.Linear(self.others.width, embed), nn.ReLU())
-            size += embed - self.others.count * self.others.width
+        if others is not None:
+            self.embed = nn.Sequential(nn.Linear(others.width, embed_units), nn.ReLU())
+            size += embed_units - others.count * others.width
         layers: list[nn.Module] = []
         for width in hidden:
             layers += [nn.Linear(size, width), nn.ReLU()]
@@ -92,8 +97,11 @@ def q_network(
     """The network ``hp`` (:class:`~baselines.dqn.config.DQNConfig`'s fields) describes
     for observations in ``space``, laid out as ``layout``: what training builds and what
     a checkpoint is loaded into."""
-    others = OtherCars.of(layout)
-    hidden, dueling, embed = tuple(hp["hidden"]), hp["dueling"], hp["other_cars_embed"]
+    embed = hp["other_cars_embed"]
+    others = OtherCars.of(layout) if embed else None
+    if embed and others is None:
+        raise fail("--hp other_cars_embed", "needs a building of two cars or more", embed)
+    hidden, dueling = tuple(hp["hidden"]), hp["dueling"]
     return QNetwork(space.low, space.high, n_actions, hidden, dueling, others, embed)
 
 
