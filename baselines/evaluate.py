@@ -127,6 +127,46 @@ def summarise(per_seed: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
     return {"mean": mean, "std": std}
 
 
+#: What ``--against`` pairs, day by day: the means, and the worst waits that count as much.
+PAIRED = (
+    ("mean_total_s", "mean total s"),
+    ("mean_wait_s", "mean wait s"),
+    ("p95_wait_s", "p95 wait s"),
+    ("max_wait_s", "max wait s"),
+    ("mean_squared_wait_s2", "mean sq. wait s2"),
+)
+
+
+def check_against(against: str, policies: list[str]) -> None:
+    """``--against`` must name one of the policies compared."""
+    if against not in policies:
+        raise fail("--against", f"must be one of --policies ({', '.join(policies)})", against)
+
+
+def paired(results: dict[str, Any], against: str) -> dict[str, Any]:
+    """Every other policy against ``against`` on the same days: per metric of
+    :data:`PAIRED`, the mean of the days' differences (policy - ``against``), its
+    standard error (the differences' standard deviation, ddof 1, over √days; NaN on one
+    day) and on how many days the policy was lower or higher. The days share their
+    passengers, so the differences are far less noisy than the days are; a metric
+    undefined on any day is NaN."""
+    policies = results["policies"]
+    check_against(against, list(policies))
+    reference = policies[against]["per_seed"]
+    out: dict[str, Any] = {}
+    for name, res in policies.items():
+        if name == against:
+            continue
+        out[name] = {}
+        days = list(zip(res["per_seed"], reference, strict=True))
+        for key, _ in PAIRED:
+            d = np.array([m[key] - r[key] for m, r in days], dtype=float)
+            se = float(d.std(ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.nan
+            lower, higher = int((d < 0).sum()), int((d > 0).sum())
+            out[name][key] = {"mean": float(d.mean()), "se": se, "lower": lower, "higher": higher}
+    return {"against": against, "policies": out}
+
+
 def beats_threshold(per_seed: list[dict[str, Any]], threshold_s: float) -> bool:
     """Whether a policy beats base-line/n: its mean total time over the seeds is below
     ``threshold_s`` and it left nobody undelivered on any seed."""
@@ -248,24 +288,47 @@ def format_table(results: dict[str, Any]) -> str:
         else:
             cells.append("")
     rows.append([f"base-line/{n}", *cells, ""])
-    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
-
-    def line(cells: list[str]) -> str:
-        return "  ".join(
-            str(c).ljust(w) if i == 0 else str(c).rjust(w)
-            for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-        )
-
     lines = [
         f"{results['config']}: {len(results['seeds'])} seeds "
         f"({results['seeds'][0]}..{results['seeds'][-1]}), {n} car{'s' * (n > 1)}; "
         f"B = naive on 1 car, same streams = {base['mean_total_s']:.1f} s mean total",
-        line(header),
-        *(line(r) for r in rows),
+        *aligned([header, *rows]),
     ]
     if any("n/a" in r for r in rows):
         lines.append("n/a: undefined on at least one seed (nobody delivered that day)")
     return "\n".join(lines)
+
+
+def format_paired(comparison: dict[str, Any], days: int) -> str:
+    """:func:`paired`'s comparison as a table: ``mean ± standard error (lower/higher)``."""
+    against = comparison["against"]
+    header = ["policy", *(title for _, title in PAIRED)]
+    rows = []
+    for name, metrics in comparison["policies"].items():
+        cells = []
+        for key, _ in PAIRED:
+            m = metrics[key]
+            digits = 0 if key == "mean_squared_wait_s2" else 2
+            diff = "n/a" if math.isnan(m["mean"]) else f"{m['mean']:+.{digits}f}"
+            cells.append(f"{diff} ± {m['se']:.{digits}f} ({m['lower']}/{m['higher']})")
+        rows.append([name, *cells])
+    title = (
+        f"against {against}, day by day: the mean of (policy - {against}) ± its standard "
+        f"error over {days} days (days lower/higher)"
+    )
+    return "\n".join([title, *aligned([header, *rows])])
+
+
+def aligned(rows: list[list[str]]) -> list[str]:
+    """Rows as lines of columns: the first left-aligned, the others right-aligned."""
+    widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
+    return [
+        "  ".join(
+            str(c).ljust(w) if i == 0 else str(c).rjust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        )
+        for r in rows
+    ]
 
 
 def write_outputs(

@@ -4,10 +4,12 @@ Every target is a bundled building (and, for some, its ``hall_sensing: buttons``
 with the settings its shipped model was trained with. By default this evaluates the
 shipped models (``dqn:NAME``) beside naive, collective, eta and the base-line/n threshold
 on seeds 0..9, which training never draws (training days come from seeds >= 10000), and
-prints one table per target: the README's learning table. ``--train`` first trains every
-target from scratch into ``--out`` (timed; a target of several seeds as ``NAME/seed_S``
-folders and their ensemble ``NAME/model.pt``) and evaluates those; ``--ship`` then copies
-each model into the package, its weights in half precision (``make models``).
+prints per target a table and every policy's day-by-day differences from the heuristic
+the learner issue's target names (``rival``), with standard errors: the README's
+learning table. ``--train`` first trains every target from scratch into ``--out``
+(timed; a target of several seeds as ``NAME/seed_S`` folders and their ensemble
+``NAME/model.pt``) and evaluates those; ``--ship`` then copies each model into the
+package, its weights in half precision (``make models``).
 
     python benchmarks/learning.py [--targets paper,office_4car] [--train [--ship]]
 """
@@ -22,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import egcs
-from baselines.evaluate import evaluate, format_table, parse_seeds
+from baselines.evaluate import evaluate, format_paired, format_table, paired, parse_seeds
 from baselines.policy import REFERENCE_POLICIES, SHIPPED_MODELS
 from egcs.config import fail
 
@@ -38,6 +40,7 @@ class Target:
     steps: int = 400_000
     hp: dict[str, Any] = field(default_factory=dict)  # DQNConfig overrides
     seeds: tuple[int, ...] = (0,)  # training seeds (not in hp); several: their runs' ensemble
+    rival: str = "eta"  # the heuristic the learner issue's target names for this building
 
     def building(self) -> egcs.Config:
         """The building its model is evaluated on (``settings``, without ``training``)."""
@@ -58,7 +61,12 @@ SQUARED = {"reward_scale": 0.001, "eval_metric": "mean_squared_wait_s2"}
 WAITING = {"env.reward": "waiting"}
 BUTTONS = {"env.hall_sensing": "buttons"}
 TARGETS = {
-    "paper": Target("paper", hp={"gamma": 0.995, "priority_alpha": 0.6}, seeds=(0, 1, 2, 3, 4)),
+    "paper": Target(
+        "paper",
+        hp={"gamma": 0.995, "priority_alpha": 0.6},
+        seeds=(0, 1, 2, 3, 4),
+        rival="collective",
+    ),
     "office_4car": Target(
         "office_4car",
         training=WAITING,
@@ -109,6 +117,7 @@ def main() -> None:
             target.building(), [*REFERENCE_POLICIES, policy], seeds, progress=False
         )
         print(format_table(results))
+        print(format_paired(paired(results, target.rival), len(seeds)))
         print()
 
 

@@ -145,7 +145,16 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from baselines.evaluate import evaluate, format_table, parse_seeds, parse_window, write_outputs
+    from baselines.evaluate import (
+        check_against,
+        evaluate,
+        format_paired,
+        format_table,
+        paired,
+        parse_seeds,
+        parse_window,
+        write_outputs,
+    )
 
     cfg = load_config(args.config, _overrides(args.set))
     seeds = parse_seeds(args.seeds)
@@ -154,6 +163,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.address and args.backend == "local":
         raise fail("--address", "runs the days on Ray, not with --backend local", args.address)
     backend = args.backend or ("ray" if args.address else "local")
+    if args.against:
+        check_against(args.against, policies)
     results, runs = evaluate(
         cfg,
         policies,
@@ -163,6 +174,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         backend=backend,
         address=args.address,
     )
+    if args.against:
+        results["paired"] = paired(results, args.against)
     if args.out:
         from pathlib import Path
 
@@ -172,6 +185,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(json.dumps(json_safe(results)))
     else:
         print(format_table(results))
+        if args.against:
+            print(format_paired(results["paired"], len(seeds)))
     return 0
 
 
@@ -342,6 +357,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for results.json, results.csv and PNG plots")
     p.add_argument("--window", help="space-time plot window, e.g. 08:30-09:30")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument(
+        "--against",
+        help="one of --policies: every other one's day-by-day differences from it, "
+        "with standard errors",
+    )
     p.add_argument(
         "--backend",
         choices=["local", "ray"],

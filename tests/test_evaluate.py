@@ -12,7 +12,7 @@ import pytest
 
 import egcs
 from baselines import make_policy, run_episode
-from baselines.evaluate import parse_seeds, parse_window
+from baselines.evaluate import PAIRED, format_paired, paired, parse_seeds, parse_window
 from egcs.cli import main
 from egcs.config import parse_assignment
 from egcs.replay import traces_in
@@ -88,6 +88,52 @@ def test_end_to_end_outputs_agree(tmp_path, capsys):
     for name in ("naive", "eta"):
         mean = results["policies"][name]["mean"]["mean_total_s"]
         assert base["beats"][name] == (mean < np.mean(b) / 2)
+
+
+def test_paired_differences_by_hand():
+    def day(value: float) -> dict[str, float]:
+        return {key: value for key, _ in PAIRED}
+
+    results = {
+        "policies": {
+            "eta": {"per_seed": [day(10), day(20), day(30), day(40)]},
+            "dqn": {"per_seed": [day(9), day(22), day(27), day(40)]},  # -1, +2, -3, 0
+        }
+    }
+    comparison = paired(results, "eta")
+    assert comparison["against"] == "eta" and list(comparison["policies"]) == ["dqn"]
+    for key, _ in PAIRED:
+        m = comparison["policies"]["dqn"][key]
+        # mean -0.5; standard deviation (ddof 1) sqrt(13/3); over sqrt(4) days
+        assert m == {"mean": -0.5, "se": pytest.approx((13 / 12) ** 0.5), "lower": 2, "higher": 1}
+    lines = format_paired(comparison, 4).splitlines()
+    assert lines[0].startswith("against eta, day by day: the mean of (policy - eta)")
+    assert lines[2].split()[:5] == ["dqn", "-0.50", "±", "1.04", "(2/1)"]
+    assert lines[2].rstrip().endswith("-0 ± 1 (2/1)")  # squared waits: whole s²
+    refused = r"--against: must be one of --policies \(eta, dqn\)"
+    with pytest.raises(egcs.ConfigError, match=refused):
+        paired(results, "collective")
+
+
+def test_against_prints_and_records_the_paired_differences(capsys):
+    args = ["evaluate", *TINY, "--policies", "naive,eta", "--seeds", "0:3", "--workers", "1"]
+    assert main([*args, "--against", "eta", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    naive, eta = (results["policies"][p]["per_seed"] for p in ("naive", "eta"))
+    diffs = [n["mean_total_s"] - e["mean_total_s"] for n, e in zip(naive, eta, strict=True)]
+    got = results["paired"]["policies"]["naive"]["mean_total_s"]
+    assert got["mean"] == pytest.approx(np.mean(diffs))
+    assert got["se"] == pytest.approx(np.std(diffs, ddof=1) / 3**0.5)
+    assert got["lower"] + got["higher"] <= 3
+    assert main([*args, "--against", "eta"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    at = next(i for i, line in enumerate(printed) if line.startswith("against eta, day by day"))
+    row = printed[at + 2]  # after the title and the header
+    assert row.split()[:4] == ["naive", f"{got['mean']:+.2f}", "±", f"{got['se']:.2f}"]
+    assert main([*args, "--against", "smart"]) == 2
+    assert capsys.readouterr().err == (
+        "error: --against: must be one of --policies (naive, eta) (got 'smart')\n"
+    )
 
 
 def test_seed_and_window_parsing():
