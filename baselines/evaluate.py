@@ -127,7 +127,8 @@ def summarise(per_seed: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
     return {"mean": mean, "std": std}
 
 
-#: What ``--against`` pairs, day by day: the means, and the worst waits that count as much.
+#: What ``--against`` pairs day by day: the mean total and mean wait, the long waits
+#: (p95, the worst) and the mean squared wait.
 PAIRED = (
     ("mean_total_s", "mean total s"),
     ("mean_wait_s", "mean wait s"),
@@ -148,8 +149,8 @@ def paired(results: dict[str, Any], against: str) -> dict[str, Any]:
     :data:`PAIRED`, the mean of the days' differences (policy - ``against``), its
     standard error (the differences' standard deviation, ddof 1, over √days; NaN on one
     day) and on how many days the policy was lower or higher. The days share their
-    passengers, so the differences are far less noisy than the days are; a metric
-    undefined on any day is NaN."""
+    passengers, so the differences are far less noisy than the days are. A metric
+    undefined on any day (nobody delivered) is NaN, without counts."""
     policies = results["policies"]
     check_against(against, list(policies))
     reference = policies[against]["per_seed"]
@@ -161,10 +162,13 @@ def paired(results: dict[str, Any], against: str) -> dict[str, Any]:
         days = list(zip(res["per_seed"], reference, strict=True))
         for key, _ in PAIRED:
             d = np.array([m[key] - r[key] for m, r in days], dtype=float)
+            if np.isnan(d).any():
+                out[name][key] = {"mean": math.nan, "se": math.nan, "lower": None, "higher": None}
+                continue
             se = float(d.std(ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.nan
             lower, higher = int((d < 0).sum()), int((d > 0).sum())
             out[name][key] = {"mean": float(d.mean()), "se": se, "lower": lower, "higher": higher}
-    return {"against": against, "policies": out}
+    return {"against": against, "days": len(reference), "policies": out}
 
 
 def beats_threshold(per_seed: list[dict[str, Any]], threshold_s: float) -> bool:
@@ -259,6 +263,10 @@ def _progress(items, enabled: bool, total: int | None = None):
 # --- output ------------------------------------------------------------------------
 
 
+#: The footnote of a table with a metric undefined on some day.
+UNDEFINED = "n/a: undefined on at least one seed (nobody delivered that day)"
+
+
 def _cell(mean: float, std: float, key: str) -> str:
     if math.isnan(mean):
         return "n/a"
@@ -295,13 +303,14 @@ def format_table(results: dict[str, Any]) -> str:
         *aligned([header, *rows]),
     ]
     if any("n/a" in r for r in rows):
-        lines.append("n/a: undefined on at least one seed (nobody delivered that day)")
+        lines.append(UNDEFINED)
     return "\n".join(lines)
 
 
-def format_paired(comparison: dict[str, Any], days: int) -> str:
-    """:func:`paired`'s comparison as a table: ``mean ± standard error (lower/higher)``."""
-    against = comparison["against"]
+def format_paired(comparison: dict[str, Any]) -> str:
+    """:func:`paired`'s comparison as a table: ``mean ± standard error (lower/higher)``
+    (without ``± …`` over one day)."""
+    against, days = comparison["against"], comparison["days"]
     header = ["policy", *(title for _, title in PAIRED)]
     rows = []
     for name, metrics in comparison["policies"].items():
@@ -309,14 +318,20 @@ def format_paired(comparison: dict[str, Any], days: int) -> str:
         for key, _ in PAIRED:
             m = metrics[key]
             digits = 0 if key == "mean_squared_wait_s2" else 2
-            diff = "n/a" if math.isnan(m["mean"]) else f"{m['mean']:+.{digits}f}"
-            cells.append(f"{diff} ± {m['se']:.{digits}f} ({m['lower']}/{m['higher']})")
+            if math.isnan(m["mean"]):
+                cells.append("n/a")
+                continue
+            error = "" if math.isnan(m["se"]) else f" ± {m['se']:.{digits}f}"
+            cells.append(f"{m['mean']:+.{digits}f}{error} ({m['lower']}/{m['higher']})")
         rows.append([name, *cells])
     title = (
         f"against {against}, day by day: the mean of (policy - {against}) ± its standard "
-        f"error over {days} days (days lower/higher)"
+        f"error over {days} day{'s' * (days > 1)} (days lower/higher)"
     )
-    return "\n".join([title, *aligned([header, *rows])])
+    lines = [title, *aligned([header, *rows])]
+    if any("n/a" in r for r in rows):
+        lines.append(UNDEFINED)
+    return "\n".join(lines)
 
 
 def aligned(rows: list[list[str]]) -> list[str]:
@@ -376,4 +391,12 @@ def write_replays(results: dict[str, Any], runs: dict[str, list[dict]], out: Pat
     return written
 
 
-__all__ = ["ConfigError", "evaluate", "format_table", "parse_seeds", "parse_window"]
+__all__ = [
+    "ConfigError",
+    "evaluate",
+    "format_paired",
+    "format_table",
+    "paired",
+    "parse_seeds",
+    "parse_window",
+]

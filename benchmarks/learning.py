@@ -117,7 +117,7 @@ def main() -> None:
             target.building(), [*REFERENCE_POLICIES, policy], seeds, progress=False
         )
         print(format_table(results))
-        print(format_paired(paired(results, target.rival), len(seeds)))
+        print(format_paired(paired(results, target.rival)))
         print()
 
 

@@ -163,7 +163,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.address and args.backend == "local":
         raise fail("--address", "runs the days on Ray, not with --backend local", args.address)
     backend = args.backend or ("ray" if args.address else "local")
-    if args.against:
+    if args.against is not None:
         check_against(args.against, policies)
     results, runs = evaluate(
         cfg,
@@ -174,7 +174,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         backend=backend,
         address=args.address,
     )
-    if args.against:
+    if args.against is not None:
         results["paired"] = paired(results, args.against)
     if args.out:
         from pathlib import Path
@@ -185,8 +185,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(json.dumps(json_safe(results)))
     else:
         print(format_table(results))
-        if args.against:
-            print(format_paired(results["paired"], len(seeds)))
+        if args.against is not None:
+            print(format_paired(results["paired"]))
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -91,8 +92,8 @@ def test_end_to_end_outputs_agree(tmp_path, capsys):
 
 
 def test_paired_differences_by_hand():
-    def day(value: float) -> dict[str, float]:
-        return {key: value for key, _ in PAIRED}
+    def day(value: float) -> dict[str, float]:  # metric k of PAIRED: (k + 1) × value
+        return {key: value * k for k, (key, _) in enumerate(PAIRED, 1)}
 
     results = {
         "policies": {
@@ -101,35 +102,85 @@ def test_paired_differences_by_hand():
         }
     }
     comparison = paired(results, "eta")
-    assert comparison["against"] == "eta" and list(comparison["policies"]) == ["dqn"]
-    for key, _ in PAIRED:
+    assert (comparison["against"], comparison["days"]) == ("eta", 4)
+    assert list(comparison["policies"]) == ["dqn"]
+    for k, (key, _) in enumerate(PAIRED, 1):
         m = comparison["policies"]["dqn"][key]
-        # mean -0.5; standard deviation (ddof 1) sqrt(13/3); over sqrt(4) days
-        assert m == {"mean": -0.5, "se": pytest.approx((13 / 12) ** 0.5), "lower": 2, "higher": 1}
-    lines = format_paired(comparison, 4).splitlines()
+        # mean -0.5 k; standard deviation (ddof 1) k·sqrt(13/3); over sqrt(4) days
+        se = pytest.approx(k * (13 / 12) ** 0.5)
+        assert m == {"mean": -0.5 * k, "se": se, "lower": 2, "higher": 1}, key
+    lines = format_paired(comparison).splitlines()
     assert lines[0].startswith("against eta, day by day: the mean of (policy - eta)")
-    assert lines[2].split()[:5] == ["dqn", "-0.50", "±", "1.04", "(2/1)"]
-    assert lines[2].rstrip().endswith("-0 ± 1 (2/1)")  # squared waits: whole s²
+    assert lines[0].endswith("over 4 days (days lower/higher)")
+    assert lines[2].split()[:9] == [
+        "dqn",
+        "-0.50",
+        "±",
+        "1.04",
+        "(2/1)",
+        "-1.00",
+        "±",
+        "2.08",
+        "(2/1)",
+    ]
+    assert lines[2].rstrip().endswith("-2 ± 5 (2/1)")  # squared waits (× 5): whole s²
     refused = r"--against: must be one of --policies \(eta, dqn\)"
     with pytest.raises(egcs.ConfigError, match=refused):
         paired(results, "collective")
 
+    # one day: no standard error; a metric undefined on a day: n/a, no counts
+    one = {
+        "policies": {
+            name: {"per_seed": r["per_seed"][:1]} for name, r in results["policies"].items()
+        }
+    }
+    one["policies"]["dqn"]["per_seed"][0] = {**day(9), "max_wait_s": float("nan")}
+    comparison = paired(one, "eta")
+    undefined = comparison["policies"]["dqn"]["max_wait_s"]
+    assert math.isnan(undefined["mean"]) and math.isnan(undefined["se"])
+    assert (undefined["lower"], undefined["higher"]) == (None, None)
+    assert math.isnan(comparison["policies"]["dqn"]["mean_total_s"]["se"])
+    lines = format_paired(comparison).splitlines()
+    assert lines[0].endswith("over 1 day (days lower/higher)")
+    assert lines[2].split() == [
+        "dqn",
+        "-1.00",
+        "(1/0)",
+        "-2.00",
+        "(1/0)",
+        "-3.00",
+        "(1/0)",
+        "n/a",
+        "-5",
+        "(1/0)",
+    ]
+    assert lines[3] == "n/a: undefined on at least one seed (nobody delivered that day)"
 
-def test_against_prints_and_records_the_paired_differences(capsys):
+
+def test_against_prints_and_records_the_paired_differences(tmp_path, capsys, monkeypatch):
     args = ["evaluate", *TINY, "--policies", "naive,eta", "--seeds", "0:3", "--workers", "1"]
-    assert main([*args, "--against", "eta", "--json"]) == 0
+    out = tmp_path / "eval"
+    assert main([*args, "--against", "eta", "--json", "--out", str(out)]) == 0
     results = json.loads(capsys.readouterr().out)
+    assert json.loads((out / "results.json").read_text())["paired"] == results["paired"]
     naive, eta = (results["policies"][p]["per_seed"] for p in ("naive", "eta"))
-    diffs = [n["mean_total_s"] - e["mean_total_s"] for n, e in zip(naive, eta, strict=True)]
-    got = results["paired"]["policies"]["naive"]["mean_total_s"]
-    assert got["mean"] == pytest.approx(np.mean(diffs))
-    assert got["se"] == pytest.approx(np.std(diffs, ddof=1) / 3**0.5)
-    assert got["lower"] + got["higher"] <= 3
+    for key, _ in PAIRED:
+        diffs = np.array([n[key] - e[key] for n, e in zip(naive, eta, strict=True)])
+        got = results["paired"]["policies"]["naive"][key]
+        assert got["mean"] == pytest.approx(diffs.mean())
+        assert got["se"] == pytest.approx(diffs.std(ddof=1) / 3**0.5)
+        assert (got["lower"], got["higher"]) == ((diffs < 0).sum(), (diffs > 0).sum())
     assert main([*args, "--against", "eta"]) == 0
     printed = capsys.readouterr().out.splitlines()
     at = next(i for i, line in enumerate(printed) if line.startswith("against eta, day by day"))
     row = printed[at + 2]  # after the title and the header
+    got = results["paired"]["policies"]["naive"]["mean_total_s"]
     assert row.split()[:4] == ["naive", f"{got['mean']:+.2f}", "±", f"{got['se']:.2f}"]
+
+    def no_days(*_args, **_kwargs):
+        raise AssertionError("a bad --against is refused before any day is played")
+
+    monkeypatch.setattr("baselines.evaluate.evaluate", no_days)
     assert main([*args, "--against", "smart"]) == 2
     assert capsys.readouterr().err == (
         "error: --against: must be one of --policies (naive, eta) (got 'smart')\n"

@@ -11,7 +11,14 @@ import pytest
 import torch
 
 from baselines.dqn.checkpoint import halved, load_model, member, versions
-from baselines.policy import check_policy_name, config_for, make_policy, run_episode, shipped_models
+from baselines.policy import (
+    REFERENCE_POLICIES,
+    check_policy_name,
+    config_for,
+    make_policy,
+    run_episode,
+    shipped_models,
+)
 from egcs.cli import main
 from egcs.config import ConfigError, bundled_configs, load_config
 from egcs.env import ElevatorEnv
@@ -208,3 +215,4 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
         assert trained == training_config(config, hp).to_dict(), name
         expected = dataclasses.asdict(hp)
         assert recorded_hyperparameters(payload) == expected, name
+        assert target.rival in REFERENCE_POLICIES, name  # what learning.py pairs it with
