@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch
 
+from baselines.dqn.checkpoint import STATE_FORMAT
 from baselines.dqn.network import QNetwork, td_targets, td_update
 from baselines.dqn.replay import PRIORITY_FLOOR, ReplayBuffer
 from baselines.dqn.smdp import Transition, TransitionBuilder
@@ -617,7 +618,7 @@ def test_bad_checkpoints_are_refused_with_one_line(tmp_path, capsys):
     torch.save({**state, "format": "egcs-dqn-state/5"}, older / "state.pt")
     capsys.readouterr()
     assert train(older, "shared", 400, "--resume") == 2
-    assert "--resume: not an egcs-dqn-state/7 training state" in capsys.readouterr().err
+    assert f"--resume: not an {STATE_FORMAT} training state" in capsys.readouterr().err
     assert train(out, "shared", 400, "--resume", "--hp", "overlap=false") == 2
     own = "--hp overlap: --resume continues the run with its own overlap, true (got false)"
     assert capsys.readouterr().err.strip().endswith(own)
