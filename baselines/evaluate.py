@@ -307,6 +307,16 @@ def format_table(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def paired_cell(m: dict[str, Any], key: str) -> str:
+    """One metric of :func:`paired` as ``mean ± standard error (lower/higher)``: n/a if
+    undefined, without ``± …`` over one day; whole s² for squared waits, else 0.01 s."""
+    if math.isnan(m["mean"]):
+        return "n/a"
+    digits = 0 if key == "mean_squared_wait_s2" else 2
+    error = "" if math.isnan(m["se"]) else f" ± {m['se']:.{digits}f}"
+    return f"{m['mean']:+.{digits}f}{error} ({m['lower']}/{m['higher']})"
+
+
 def format_paired(comparison: dict[str, Any]) -> str:
     """:func:`paired`'s comparison as a table: ``mean ± standard error (lower/higher)``
     (without ``± …`` over one day)."""
@@ -314,16 +324,7 @@ def format_paired(comparison: dict[str, Any]) -> str:
     header = ["policy", *(title for _, title in PAIRED)]
     rows = []
     for name, metrics in comparison["policies"].items():
-        cells = []
-        for key, _ in PAIRED:
-            m = metrics[key]
-            digits = 0 if key == "mean_squared_wait_s2" else 2
-            if math.isnan(m["mean"]):
-                cells.append("n/a")
-                continue
-            error = "" if math.isnan(m["se"]) else f" ± {m['se']:.{digits}f}"
-            cells.append(f"{m['mean']:+.{digits}f}{error} ({m['lower']}/{m['higher']})")
-        rows.append([name, *cells])
+        rows.append([name, *(paired_cell(metrics[key], key) for key, _ in PAIRED)])
     title = (
         f"against {against}, day by day: the mean of (policy - {against}) ± its standard "
         f"error over {days} day{'s' * (days > 1)} (days lower/higher)"

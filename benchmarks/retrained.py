@@ -4,8 +4,10 @@ For each target (``benchmarks/learning.py``'s ``TARGETS``) it plays the best rul
 (``collective``, ``eta``), the shipped model ``dqn:NAME`` and the run folder ``RUNS/NAME``
 on the held-out days ``--seeds`` (900-929 by default: apart from the results table's 0-9
 and more days than the 900-902 a run keeps its best networks by), and prints the means
-over the days of the target's metric and of each day's worst wait. A retrained model is
-to replace the shipped one only if it is better on both.
+over the days of the target's metric and of each day's worst wait, then the retrained
+model's day-by-day differences from the shipped one on both, ± their standard errors
+(``egcs evaluate --against``). A retrained model is to replace the shipped one only if
+it is better on both means.
 
     python benchmarks/retrained.py --runs runs/models --targets paper,office_4car
 """
@@ -20,7 +22,7 @@ from learning import TARGETS, target_names
 
 import egcs
 from baselines.dqn.config import DQNConfig
-from baselines.evaluate import evaluate, parse_seeds
+from baselines.evaluate import evaluate, paired, paired_cell, parse_seeds
 from egcs.config import fail
 
 #: The best rules, beside the models.
@@ -66,6 +68,9 @@ def main() -> None:
             mean = results["policies"][policy]["mean"]  # over the days
             means[policy] = value, worst = mean[metric], mean["max_wait_s"]
             print(f"{name:26} {metric:22} {policy:{width}} {value:10.2f} {worst:11.1f}")
+        day = paired(results, shipped)["policies"][retrained]
+        cells = ", ".join(f"{key} {paired_cell(day[key], key)}" for key in (metric, "max_wait_s"))
+        print(f"{name:26} retrained - shipped, day by day: {cells}")
         better = all(r < s for r, s in zip(means[retrained], means[shipped], strict=True))
         print(f"{name:26} replace the shipped model: {'yes' if better else 'no'}")
 
