@@ -263,7 +263,7 @@ def _progress(items, enabled: bool, total: int | None = None):
 # --- output ------------------------------------------------------------------------
 
 
-#: The footnote of a table with a metric undefined on some day.
+#: The footnote of a :func:`table` with a metric undefined on some day.
 UNDEFINED = "n/a: undefined on at least one seed (nobody delivered that day)"
 
 
@@ -296,15 +296,12 @@ def format_table(results: dict[str, Any]) -> str:
         else:
             cells.append("")
     rows.append([f"base-line/{n}", *cells, ""])
-    lines = [
+    title = (
         f"{results['config']}: {len(results['seeds'])} seeds "
         f"({results['seeds'][0]}..{results['seeds'][-1]}), {n} car{'s' * (n > 1)}; "
-        f"B = naive on 1 car, same streams = {base['mean_total_s']:.1f} s mean total",
-        *aligned([header, *rows]),
-    ]
-    if any("n/a" in r for r in rows):
-        lines.append(UNDEFINED)
-    return "\n".join(lines)
+        f"B = naive on 1 car, same streams = {base['mean_total_s']:.1f} s mean total"
+    )
+    return table(title, [header, *rows])
 
 
 def paired_cell(m: dict[str, Any], key: str) -> str:
@@ -329,22 +326,23 @@ def format_paired(comparison: dict[str, Any]) -> str:
         f"against {against}, day by day: the mean of (policy - {against}) ± its standard "
         f"error over {days} day{'s' * (days > 1)} (days lower/higher)"
     )
-    lines = [title, *aligned([header, *rows])]
-    if any("n/a" in r for r in rows):
-        lines.append(UNDEFINED)
-    return "\n".join(lines)
+    return table(title, [header, *rows])
 
 
-def aligned(rows: list[list[str]]) -> list[str]:
-    """Rows as lines of columns: the first left-aligned, the others right-aligned."""
+def table(title: str, rows: list[list[str]]) -> str:
+    """``title``, then ``rows`` (the header first) in columns, the first left-aligned and
+    the others right-aligned, then a footnote if a cell is ``n/a``."""
     widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
-    return [
+    lines = [
         "  ".join(
             str(c).ljust(w) if i == 0 else str(c).rjust(w)
             for i, (c, w) in enumerate(zip(r, widths, strict=True))
         )
         for r in rows
     ]
+    if any("n/a" in r for r in rows):
+        lines.append(UNDEFINED)
+    return "\n".join([title, *lines])
 
 
 def write_outputs(

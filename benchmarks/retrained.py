@@ -68,8 +68,9 @@ def main() -> None:
             mean = results["policies"][policy]["mean"]  # over the days
             means[policy] = value, worst = mean[metric], mean["max_wait_s"]
             print(f"{name:26} {metric:22} {policy:{width}} {value:10.2f} {worst:11.1f}")
-        day = paired(results, shipped)["policies"][retrained]
-        cells = ", ".join(f"{key} {paired_cell(day[key], key)}" for key in (metric, "max_wait_s"))
+        versus = paired(results, shipped)["policies"][retrained]
+        keys = (metric, "max_wait_s")
+        cells = ", ".join(f"{key} {paired_cell(versus[key], key)}" for key in keys)
         print(f"{name:26} retrained - shipped, day by day: {cells}")
         better = all(r < s for r, s in zip(means[retrained], means[shipped], strict=True))
         print(f"{name:26} replace the shipped model: {'yes' if better else 'no'}")

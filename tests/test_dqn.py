@@ -690,16 +690,15 @@ def test_park_when_covered_without_the_parking_rule_is_refused():
     )
 
 
-@pytest.mark.parametrize("given", [{"observation": "paper"}, {"cars": "eta"}])
-def test_the_other_cars_embedding_needs_a_group_observation_of_the_cars(given):
+def test_the_other_cars_embedding_is_not_for_the_dispatcher():
     from baselines.dqn.config import DQNConfig
     from egcs.config import ConfigError
 
     with pytest.raises(ConfigError) as refused:
-        DQNConfig(other_cars_embed=8, idle_only_when_quiet=False, **given).check()
+        DQNConfig(other_cars_embed=8, cars="eta").check()
     assert str(refused.value) == (
-        "--hp other_cars_embed: encodes the other cars of a group observation, "
-        "with no --hp cars (got 8)"
+        "--hp other_cars_embed: encodes the cars' observations, not the dispatcher's "
+        "(--hp cars) (got 8)"
     )
 
 
@@ -736,11 +735,19 @@ def test_the_other_cars_enter_the_network_as_a_set():
         assert not torch.allclose(setwise(changed), setwise(x), atol=1e-3)
 
 
-def test_the_other_cars_embedding_needs_other_cars(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "without_others",
+    [
+        ["--set", "building.cars=1", "--hp", "observation=group_lean"],  # nobody else
+        ["--hp", "observation=paper", "--hp", "idle_only_when_quiet=false"],  # not shown
+    ],
+)
+def test_the_other_cars_embedding_needs_a_group_observation_of_other_cars(
+    tmp_path, capsys, without_others
+):
     out = tmp_path / "x"
-    one_car = ["--set", "building.cars=1", "--hp", "observation=group_lean"]
-    assert train(out, "shared", 200, *one_car, "--hp", "other_cars_embed=8") == 2
-    message = "--hp other_cars_embed: needs a building of two cars or more (got 8)"
+    assert train(out, "shared", 200, *without_others, "--hp", "other_cars_embed=8") == 2
+    message = "--hp other_cars_embed: needs a group observation of two cars or more (got 8)"
     assert capsys.readouterr().err == f"error: {message}\n"
 
 

@@ -224,10 +224,10 @@ class DQNConfig:
                 "needs --hp idle_only_when_quiet=true",
                 self.park_when_covered,
             )
-        if self.other_cars_embed and (self.cars or self.observation == "paper"):
+        if self.other_cars_embed and self.cars:
             raise fail(
                 "--hp other_cars_embed",
-                "encodes the other cars of a group observation, with no --hp cars",
+                "encodes the cars' observations, not the dispatcher's (--hp cars)",
                 self.other_cars_embed,
             )
         learned_guide = self.guide.startswith("dqn:")

@@ -100,7 +100,7 @@ def q_network(
     embed = hp["other_cars_embed"]
     others = OtherCars.of(layout) if embed else None
     if embed and others is None:
-        raise fail("--hp other_cars_embed", "needs a building of two cars or more", embed)
+        raise fail("--hp other_cars_embed", "needs a group observation of two cars or more", embed)
     hidden, dueling = tuple(hp["hidden"]), hp["dueling"]
     return QNetwork(space.low, space.high, n_actions, hidden, dueling, others, embed)
 
