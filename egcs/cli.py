@@ -1,5 +1,5 @@
-"""The ``egcs`` command: ``simulate``, ``replay``, ``evaluate``, ``train``, ``traffic``,
-``configs`` and ``models``.
+"""The ``egcs`` command: ``simulate``, ``replay``, ``evaluate``, ``train``, ``ensemble``,
+``distill``, ``traffic``, ``configs`` and ``models``.
 
 User mistakes print one line, ``error: <where>: <what> (got <value>)``, and exit 2.
 Heavy modules are imported only by the commands that need them.
@@ -286,10 +286,12 @@ def cmd_models(args: argparse.Namespace) -> int:
         payload = load_model(path)
         cfg = load_config(payload["config"])
         hp = recorded_hyperparameters(payload)
-        members = payload.get("members")
+        members = payload.get("members") or payload.get("distilled_from")
         if members:
             what = f"ensemble of {len(members)} {payload['algo']} DQNs (seeds "
             what += f"{listed(members, 'seed')}) kept at steps {listed(members, 'step')}"
+            if "distilled_from" in payload:
+                what = f"one network distilled from an {what}"
         else:
             what = f"{payload['algo']} DQN kept at step {payload['step']}"
         tail = f" weighted by tail_s {hp['tail_s']:g}" if hp["tail_s"] else ""
@@ -301,18 +303,47 @@ def cmd_models(args: argparse.Namespace) -> int:
     return 0
 
 
+def model_out(command: str, text: str) -> Path:
+    """``--out`` of a command that writes a ``model.pt``: a file in an existing folder."""
+    out = Path(text)
+    if not out.parent.is_dir() or out.is_dir():
+        raise ConfigError(f"{command} --out: must be a file in an existing folder (got {text!r})")
+    return out
+
+
 def cmd_ensemble(args: argparse.Namespace) -> int:
     checkpoint = checkpoints("ensemble")
-    out = Path(args.out)
-    if not out.parent.is_dir() or out.is_dir():
-        raise ConfigError(
-            f"ensemble --out: must be a file in an existing folder (got {args.out!r})"
-        )
+    out = model_out("ensemble", args.out)
     payload = checkpoint.ensemble([checkpoint.load_model(run) for run in args.runs])
     checkpoint.save_atomic(payload, out)
     members = payload["members"]
     print(
         f"wrote {args.out}: {len(members)} runs (seeds {listed(members, 'seed')}), dqn:{args.out}"
+    )
+    return 0
+
+
+def cmd_distill(args: argparse.Namespace) -> int:
+    import time
+
+    checkpoint = checkpoints("distill")
+    from baselines.dqn.distill import Distillation, distill
+    from baselines.evaluate import parse_seeds
+    from baselines.policy import checkpoint_path
+
+    out = model_out("distill", args.out)
+    how = Distillation().replace(_overrides(args.hp, "--hp"))
+    agree = parse_seeds(args.agree_seeds, "--agree-seeds")
+    if args.workers is not None and args.workers < 1:
+        raise fail("--workers", "must be at least 1", args.workers)
+    start = time.perf_counter()
+    payload = distill(checkpoint_path(args.model, "model"), how, args.workers, agree, print)
+    checkpoint.save_atomic(payload, out)
+    runs = len(payload["distilled_from"])
+    minutes = (time.perf_counter() - start) / 60
+    print(
+        f"wrote {args.out}: one network distilled from {runs} runs in {minutes:.1f} min, "
+        f"dqn:{args.out}"
     )
     return 0
 
@@ -392,6 +423,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("runs", nargs="+", help="run folders or model.pt files")
     p.add_argument("--out", required=True, help="model.pt to write, played as dqn:OUT")
     p.set_defaults(run=cmd_ensemble)
+
+    p = sub.add_parser("distill", help="put an ensemble's decisions into one network")
+    p.add_argument("model", help="an ensemble: model.pt, run folder or shipped name")
+    p.add_argument("--out", required=True, help="model.pt to write, played as dqn:OUT")
+    assignments(p, "--hp", "override a setting of baselines.dqn.distill.Distillation")
+    p.add_argument("--agree-seeds", default="30000:30002", help="days to report agreement on")
+    p.add_argument("--workers", type=int, help="processes playing days (default: one per core)")
+    p.set_defaults(run=cmd_distill)
 
     p = sub.add_parser("traffic", help="write a day's passenger stream to CSV")
     config_args(p)

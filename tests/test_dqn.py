@@ -576,6 +576,104 @@ def test_an_ensemble_needs_runs_alike_but_for_their_seeds(tmp_path, capsys):
     )
 
 
+DISTILL = ["--hp", "days=2", "--hp", "rounds=1", "--hp", "round_days=1", "--hp", "epochs=4",
+           "--hp", "round_epochs=2", "--agree-seeds", "30000", "--workers", "1"]  # fmt: skip
+
+
+def test_distilling_an_ensemble_puts_its_decisions_into_one_network(tmp_path, capsys):
+    """``egcs distill`` fits one network of a member's shape to the ensemble's Q-values at
+    its choices: on a day neither played it is closer to them than the ensemble's first
+    member is, its file says what it was distilled from and how, it plays as
+    ``dqn:FILE``, and the same ensemble and settings give it again bit for bit."""
+    from baselines.dqn.checkpoint import load_model
+    from baselines.dqn.distill import Choices, Distillation, distill, play, teacher_on
+    from baselines.dqn.policy import DQNPolicy
+
+    runs = [tmp_path / f"seed_{s}" for s in (0, 1)]
+    for seed, run in enumerate(runs):
+        assert train(run, "shared", 200, "--hp", f"seed={seed}") == 0
+    joined, out = tmp_path / "ensemble.pt", tmp_path / "one.pt"
+    assert main(["ensemble", *map(str, runs), "--out", str(joined)]) == 0
+    capsys.readouterr()
+    assert main(["distill", str(joined), "--out", str(out), *DISTILL]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 4, lines
+    assert re.fullmatch(
+        r"2 networks; on the choices of days \[30000\] the first decides as the ensemble "
+        r"does at [01]\.\d{4}",
+        lines[0],
+    )
+    assert re.fullmatch(
+        r"after the \d+ choices of the 2 days the ensemble played: [01]\.\d{4}", lines[1]
+    )
+    assert re.fullmatch(
+        r"round 1: [01]\.\d{4} on the \d+ choices of 1 days the student played; after it "
+        r"[01]\.\d{4}",
+        lines[2],
+    )
+    assert re.fullmatch(
+        rf"wrote {re.escape(str(out))}: one network distilled from 2 runs in \d+\.\d min, "
+        rf"dqn:{re.escape(str(out))}",
+        lines[3],
+    )
+    student, ensemble = load_model(out), load_model(joined)
+    assert len(student["networks"]) == 1 and "members" not in student
+    assert student["distilled_from"] == ensemble["members"]
+    how = Distillation(days=2, rounds=1, round_days=1, epochs=4, round_epochs=2)
+    assert student["distillation"] == dataclasses.asdict(how)
+    again = distill(joined, how, workers=1, agree_seeds=[30000])["networks"][0]
+    assert all(torch.equal(again[k], v) for k, v in student["networks"][0].items())
+    env, teacher = teacher_on(joined)
+    day = Choices([play((joined, 31_000, None))], teacher.networks[0])
+    one = DQNPolicy.load(out, env).networks[0]
+
+    def error(network: torch.nn.Module) -> float:
+        with torch.no_grad():
+            return float(((network(day.obs) - day.q)[day.masks] ** 2).mean())
+
+    assert error(one) < error(teacher.networks[0].members[0])
+    args = ["evaluate", *SMALL, "--policies", f"dqn:{out}", "--seeds", "0:1", "--json"]
+    assert main([*args, "--workers", "1"]) == 0
+    assert json.loads(capsys.readouterr().out)["policies"][f"dqn:{out}"]["mean"]["passengers"] > 0
+
+
+def test_distill_refuses_what_it_cannot_distil_in_one_line(tmp_path, capsys):
+    """One run, an ensemble of independent DQNs, a setting it does not have or out of
+    range, no workers, or a place it cannot write to: each one line, nothing written."""
+    from baselines.dqn.checkpoint import ensemble, load_model, save_atomic
+
+    run = tmp_path / "run"
+    assert train(run, "shared", 200) == 0
+    first = load_model(run)
+    second = {**first, "hyperparameters": {**first["hyperparameters"], "seed": 1}}
+    independent = tmp_path / "independent.pt"
+    save_atomic({**ensemble([first, second]), "algo": "independent"}, independent)
+    out = tmp_path / "one.pt"
+    nowhere = str(tmp_path / "no" / "one.pt")
+    cases = [
+        ([str(run)], f"distill: needs an ensemble of two runs or more (egcs ensemble) "
+                     f"(got {str(run)!r})"),
+        ([str(independent)], f"distill: needs an ensemble of shared DQNs playing the cars "
+                             f"(got {str(independent)!r})"),
+        ([str(independent), "--hp", "days=0"], "--hp days: must be at least 1 (got 0)"),
+        ([str(independent), "--hp", "dayz=3"],
+         "--hp dayz: unknown distillation setting, did you mean 'days'? (got 3)"),
+        ([str(independent), "--hp", "kl_weight=-1"],
+         "--hp kl_weight: must be at least 0 (got -1.0)"),
+        ([str(independent), "--hp", "epochs=2.5"], "--hp epochs: must be an int (got 2.5)"),
+        ([str(independent), "--workers", "0"], "--workers: must be at least 1 (got 0)"),
+    ]  # fmt: skip
+    capsys.readouterr()
+    for args, message in cases:
+        assert main(["distill", *args, "--out", str(out)]) == 2, args
+        assert capsys.readouterr().err == f"error: {message}\n", args
+    assert main(["distill", str(independent), "--out", nowhere]) == 2
+    assert capsys.readouterr().err == (
+        f"error: distill --out: must be a file in an existing folder (got {nowhere!r})\n"
+    )
+    assert not out.exists()
+
+
 def test_a_compact_model_plays_its_weights_rounded_to_half_precision(tmp_path):
     """What ``make models`` ships: weights and biases in float16, about half the bytes,
     the input scaling as it was; loaded, its networks are the run's with each weight

@@ -255,24 +255,32 @@ class DQNConfig:
 
     def replace(self, overrides: dict[str, Any]) -> DQNConfig:
         """A copy with ``--hp key=value`` overrides, each checked against the field's type."""
-        fields = {f.name: f for f in dataclasses.fields(self)}
-        values = {}
-        for key, value in overrides.items():
-            if key not in fields:
-                close = difflib.get_close_matches(key, list(fields), n=1)
-                hint = f", did you mean '{close[0]}'?" if close else ""
-                raise fail(f"--hp {key}", f"unknown hyperparameter{hint}", value)
-            default = getattr(self, key)
-            if isinstance(default, str) and value is None:
-                value = ""  # `--hp guide=` switches a named helper off
-            if isinstance(default, tuple):
-                value = tuple(value) if isinstance(value, (list, tuple)) else (value,)
-            kind = type(default)
-            ok = isinstance(value, kind) or (kind is float and isinstance(value, int))
-            if not ok or isinstance(value, bool) != isinstance(default, bool):
-                raise fail(f"--hp {key}", f"must be a {kind.__name__}", value)
-            values[key] = kind(value) if kind is float else value
-        return dataclasses.replace(self, **values)
+        return replaced(self, overrides, "hyperparameter")
+
+
+def replaced(settings: Any, overrides: dict[str, Any], what: str) -> Any:
+    """A copy of the dataclass ``settings`` with ``--hp key=value`` overrides (values as
+    the command line parses them), each checked against the field's type; an unknown
+    ``what`` (hyperparameter, setting) or a value of another type is one line."""
+    fields = {f.name: f for f in dataclasses.fields(settings)}
+    values = {}
+    for key, value in overrides.items():
+        if key not in fields:
+            close = difflib.get_close_matches(key, list(fields), n=1)
+            hint = f", did you mean '{close[0]}'?" if close else ""
+            raise fail(f"--hp {key}", f"unknown {what}{hint}", value)
+        default = getattr(settings, key)
+        if isinstance(default, str) and value is None:
+            value = ""  # `--hp guide=` switches a named helper off
+        if isinstance(default, tuple):
+            value = tuple(value) if isinstance(value, (list, tuple)) else (value,)
+        kind = type(default)
+        ok = isinstance(value, kind) or (kind is float and isinstance(value, int))
+        if not ok or isinstance(value, bool) != isinstance(default, bool):
+            article = "an" if kind.__name__[0] in "aeiou" else "a"
+            raise fail(f"--hp {key}", f"must be {article} {kind.__name__}", value)
+        values[key] = kind(value) if kind is float else value
+    return dataclasses.replace(settings, **values)
 
 
 #: What a checkpoint from before a hyperparameter existed was trained with, where that is
