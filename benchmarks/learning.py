@@ -8,7 +8,8 @@ prints per target a table and every policy's day-by-day differences from the heu
 the learner issue's target names (``rival``), with standard errors: the README's
 learning table. ``--train`` first trains every target from scratch into ``--out``
 (timed; a target of several seeds as ``NAME/seed_S`` folders and their ensemble
-``NAME/model.pt``) and evaluates those; ``--ship`` then copies each model into the
+``NAME/model.pt``, and for a target with ``distill`` that ensemble distilled into one
+network, ``NAME/distilled.pt``) and evaluates those; ``--ship`` then copies each model into the
 package, its weights in half precision (``make models``).
 
     python benchmarks/learning.py [--targets paper,office_4car] [--train [--ship]]
@@ -40,6 +41,7 @@ class Target:
     steps: int = 400_000
     hp: dict[str, Any] = field(default_factory=dict)  # DQNConfig overrides
     seeds: tuple[int, ...] = (0,)  # training seeds (not in hp); several: their runs' ensemble
+    distill: dict[str, Any] | None = None  # Distillation overrides: ship the ensemble in one net
     rival: str = "eta"  # the heuristic the learner issue's target names for this building
 
     def building(self) -> egcs.Config:
@@ -109,9 +111,10 @@ def main() -> None:
         target = TARGETS[name]
         policy = f"dqn:{name}"
         if args.train:
-            policy = f"dqn:{train(name, target, Path(args.out) / name)}"
+            model = train(name, target, Path(args.out) / name)
+            policy = f"dqn:{model}"
             if args.ship:
-                ship(Path(args.out) / name, name)
+                ship(model, name)
                 policy = f"dqn:{name}"
         results, _ = evaluate(
             target.building(), [*REFERENCE_POLICIES, policy], seeds, progress=False
@@ -137,9 +140,14 @@ def target_names(text: str) -> list[str]:
     return names
 
 
+#: The file a target with ``distill`` writes its ensemble's student to, beside the ensemble.
+DISTILLED = "distilled.pt"
+
+
 def train(name: str, target: Target, out: Path) -> Path:
     """Train ``target`` into ``out`` (one run folder, or with several seeds one folder per
-    seed, ``seed_S``, and their ensemble as ``out/model.pt``)."""
+    seed, ``seed_S``, and their ensemble as ``out/model.pt``, distilled into
+    ``out/distilled.pt`` if the target says so); the model it ships."""
     from baselines.dqn.checkpoint import MODEL, ensemble, load_model, save_atomic
     from baselines.dqn.config import DQNConfig
     from baselines.dqn.train import train as train_dqn
@@ -155,16 +163,25 @@ def train(name: str, target: Target, out: Path) -> Path:
     minutes = (time.perf_counter() - start) / 60
     what = f"{target.algo} DQN" if len(runs) == 1 else f"{len(runs)} {target.algo} DQNs"
     print(f"{name}: trained {what} for {target.steps} steps in {minutes:.1f} min")
-    return out
+    if target.distill is None:
+        return out
+    from baselines.dqn.distill import Distillation, distill
+
+    start = time.perf_counter()
+    student = distill(out / MODEL, Distillation().replace(target.distill), workers=2)
+    save_atomic(student, out / DISTILLED)
+    minutes = (time.perf_counter() - start) / 60
+    print(f"{name}: distilled the {len(runs)} into one network in {minutes:.1f} min")
+    return out / DISTILLED
 
 
-def ship(run: Path, name: str) -> None:
-    """Copy the model of ``run`` into the package as ``dqn:name``, compacted (float16
-    weights: the shipped models are a few MB in all)."""
+def ship(model: Path, name: str) -> None:
+    """Copy ``model`` (a file or run folder) into the package as ``dqn:name``, compacted
+    (float16 weights: the shipped models are a few MB in all)."""
     from baselines.dqn.checkpoint import compact, load_model, save_atomic
 
     SHIPPED_MODELS.mkdir(parents=True, exist_ok=True)
-    save_atomic(compact(load_model(run)), SHIPPED_MODELS / f"{name}.pt")
+    save_atomic(compact(load_model(model)), SHIPPED_MODELS / f"{name}.pt")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ building, each loads from the package, fits the building it names and dispatches
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import pytest
 import torch
 
 from baselines.dqn.checkpoint import halved, load_model, member, versions
+from baselines.dqn.distill import Distillation
 from baselines.policy import (
     REFERENCE_POLICIES,
     check_policy_name,
@@ -128,16 +130,22 @@ def learning_module():
 
 def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_path, capsys):
     """What ``make models`` does for a target with ``seeds``: a run folder per seed, and
-    their ensemble as the target's ``model.pt``, recording each run's seed and step."""
+    their ensemble as the target's ``model.pt``, recording each run's seed and step; with
+    ``distill``, that ensemble distilled into one network is the model it ships."""
     learning = learning_module()
     small = {"building.cars": 2, "traffic.profile": "uniform", "traffic.rate_per_s": 0.05,
              "traffic.duration_s": 400, "env.end_s": 28200}  # fmt: skip
     fast = {"learning_starts": 64, "batch_size": 32, "num_envs": 2, "buffer_size": 2000,
             "hidden": (32,), "eval_seeds": (900,), "epsilon_decay_steps": 300,
             "eval_every": 100}  # fmt: skip
-    target = learning.Target("paper", small, steps=200, hp=fast, seeds=(0, 3))
-    out = learning.train("tiny", target, tmp_path / "tiny")
-    assert capsys.readouterr().out.startswith("tiny: trained 2 shared DQNs for 200 steps in ")
+    how = {"days": 1, "rounds": 0, "epochs": 1}
+    target = learning.Target("paper", small, steps=200, hp=fast, seeds=(0, 3), distill=how)
+    shipped = learning.train("tiny", target, tmp_path / "tiny")
+    out = tmp_path / "tiny"
+    assert shipped == out / learning.DISTILLED
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("tiny: trained 2 shared DQNs for 200 steps in ")
+    assert printed[1].startswith("tiny: distilled the 2 into one network in ")
     runs = [load_model(out / f"seed_{seed}") for seed in (0, 3)]
     joined = load_model(out)
     assert [r["hyperparameters"]["seed"] for r in runs] == [0, 3]
@@ -147,6 +155,9 @@ def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_pat
         for r in runs
     ]
     assert len(joined["networks"]) == 2
+    student = load_model(shipped)
+    assert student["distilled_from"] == joined["members"] and len(student["networks"]) == 1
+    assert student["distillation"] == dataclasses.asdict(Distillation(**how))
 
 
 def test_a_checkpoint_records_the_processor_it_was_trained_on():
@@ -197,7 +208,6 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     shipped model, with the config, hyperparameters and training seeds (several: an
     ensemble) its checkpoint records (a hyperparameter an older checkpoint lacks counts
     as it was trained, ``recorded_hyperparameters``)."""
-    import dataclasses
 
     from baselines.dqn.config import DQNConfig, recorded_hyperparameters
     from baselines.dqn.train import training_config
