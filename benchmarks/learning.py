@@ -67,6 +67,7 @@ TARGETS = {
         "paper",
         hp={"gamma": 0.995, "priority_alpha": 0.6},
         seeds=(0, 1, 2, 3, 4),
+        distill={},
         rival="collective",
     ),
     "office_4car": Target(
@@ -87,6 +88,7 @@ TARGETS = {
         training=WAITING,
         hp={"eval_metric": "mean_wait_s", "park_when_covered": True, "hidden": (512, 512)},
         seeds=(0, 1, 2, 3, 4),
+        distill={"days": 128, "rounds": 3, "round_days": 32},
     ),
     "up_peak_dcs": Target("up_peak_dcs", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
     "heavy_day": Target("heavy_day", training=WAITING, hp={"eval_metric": "mean_wait_s"}),

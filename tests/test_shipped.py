@@ -91,17 +91,22 @@ def test_models_lists_every_shipped_model(capsys):
 
 
 def test_models_shows_an_ensembles_seeds_and_steps(capsys):
+    """An ensemble, or one network distilled from one (``egcs distill``), is listed with
+    its runs' seeds and the steps they were kept at."""
     assert main(["models"]) == 0
     lines = capsys.readouterr().out.splitlines()
     ensembles = 0
     for name, path in SHIPPED.items():
         payload = load_model(path)
-        members = payload.get("members", [])
+        members = payload.get("members") or payload.get("distilled_from")
         if members:
             ensembles += 1
             seeds = ", ".join(str(m["seed"]) for m in members)
             steps = ", ".join(str(m["step"]) for m in members)
-            start = f"dqn:{name:<26} ensemble of {len(members)} {payload['algo']} DQNs "
+            what = f"ensemble of {len(members)} {payload['algo']} DQNs "
+            if "distilled_from" in payload:
+                what = f"one network distilled from an {what}"
+            start = f"dqn:{name:<26} {what}"
             assert f"{start}(seeds {seeds}) kept at steps {steps} of " in "\n".join(lines)
     assert ensembles >= 1
 
@@ -207,8 +212,8 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
     """``benchmarks/learning.py``'s ``TARGETS`` (what ``make models`` trains) name every
     shipped model, with the config, hyperparameters and training seeds (several: an
     ensemble) its checkpoint records (a hyperparameter an older checkpoint lacks counts
-    as it was trained, ``recorded_hyperparameters``)."""
-
+    as it was trained, ``recorded_hyperparameters``), and the distillation settings of
+    one distilled from its ensemble."""
     from baselines.dqn.config import DQNConfig, recorded_hyperparameters
     from baselines.dqn.train import training_config
 
@@ -218,8 +223,10 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
         payload = load_model(SHIPPED[name])
         hp = DQNConfig(algo=target.algo, steps=target.steps)
         hp = hp.replace({**learning.AS_SHIPPED, **target.hp, "seed": target.seeds[0]})
-        seeds = [m["seed"] for m in payload.get("members", [member(payload)])]
-        assert seeds == list(target.seeds), name  # an ensemble's runs, each from its seed
+        runs = payload.get("members") or payload.get("distilled_from") or [member(payload)]
+        assert [m["seed"] for m in runs] == list(target.seeds), name  # each run from its seed
+        how = None if target.distill is None else Distillation().replace(target.distill)
+        assert payload.get("distillation") == (how and dataclasses.asdict(how)), name
         config = load_config(target.config, {**target.settings, **target.training})
         trained = load_config(payload["config"]).to_dict()  # older files: defaults filled in
         assert trained == training_config(config, hp).to_dict(), name
