@@ -76,6 +76,7 @@ TARGETS = {
         steps=800_000,
         hp={"hidden": (512, 512), "tail_s": 60.0},
         seeds=(0, 1, 2, 3, 4),
+        distill={},
     ),
     "office_4car_buttons": Target(
         "office_4car", BUTTONS, WAITING, steps=800_000, hp={"hidden": (512, 512)}, seeds=(0, 1, 2)
