@@ -63,6 +63,8 @@ def parse_seeds(text: str, field: str = "--seeds") -> list[int]:
         raise fail(field, "must look like 0:10 or 3,5,8", text) from None
     if not seeds:
         raise fail(field, "the range holds no seed", text)
+    if min(seeds) < 0:
+        raise fail(field, "seeds must be at least 0", text)
     return seeds
 
 

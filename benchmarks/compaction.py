@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 from agreement import compared
-from learning import TARGETS, target_names
+from learning import TARGETS, model_of, target_names
 from retrained import metric_of
 
 import egcs
@@ -33,9 +33,10 @@ from egcs.config import fail
 
 
 def reference_file(folder: Path, name: str) -> Path:
-    """``folder/name``'s ``model.pt`` (a run folder), else ``folder/name.pt``."""
+    """The model ``learning.py --train`` ships from ``folder/name`` (a run folder), else
+    ``folder/name.pt``."""
     run = folder / name
-    return model_file(run) if run.is_dir() else folder / f"{name}.pt"
+    return model_file(model_of(run, TARGETS[name])) if run.is_dir() else folder / f"{name}.pt"
 
 
 def same_networks(shipped: dict, reference: dict) -> bool:

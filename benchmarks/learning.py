@@ -8,9 +8,10 @@ prints per target a table and every policy's day-by-day differences from the heu
 the learner issue's target names (``rival``), with standard errors: the README's
 learning table. ``--train`` first trains every target from scratch into ``--out``
 (timed; a target of several seeds as ``NAME/seed_S`` folders and their ensemble
-``NAME/model.pt``, and for a target with ``distill`` that ensemble distilled into one
-network, ``NAME/distilled.pt``) and evaluates those; ``--ship`` then copies each model into the
-package, its weights in half precision (``make models``).
+``NAME/model.pt``; for a target with ``distill`` that ensemble in half precision, as it
+would ship, and its student, ``NAME/distilled.pt``) and evaluates those; ``--ship``
+then copies each model into the package, its weights in half precision (``make
+models``).
 
     python benchmarks/learning.py [--targets paper,office_4car] [--train [--ship]]
 """
@@ -151,7 +152,7 @@ def train(name: str, target: Target, out: Path) -> Path:
     """Train ``target`` into ``out`` (one run folder, or with several seeds one folder per
     seed, ``seed_S``, and their ensemble as ``out/model.pt``, distilled into
     ``out/distilled.pt`` if the target says so); the model it ships."""
-    from baselines.dqn.checkpoint import MODEL, ensemble, load_model, save_atomic
+    from baselines.dqn.checkpoint import MODEL, compact, ensemble, load_model, save_atomic
     from baselines.dqn.config import DQNConfig
     from baselines.dqn.train import train as train_dqn
 
@@ -162,7 +163,9 @@ def train(name: str, target: Target, out: Path) -> Path:
     for seed, run in zip(target.seeds, runs, strict=True):
         train_dqn(cfg, hp.replace({"seed": seed}), run, progress=False)
     if len(runs) > 1:
-        save_atomic(ensemble([load_model(run) for run in runs]), out / MODEL)
+        joined = ensemble([load_model(run) for run in runs])
+        # the ensemble a student learns from is the one that would ship (half precision)
+        save_atomic(joined if target.distill is None else compact(joined), out / MODEL)
     minutes = (time.perf_counter() - start) / 60
     what = f"{target.algo} DQN" if len(runs) == 1 else f"{len(runs)} {target.algo} DQNs"
     print(f"{name}: trained {what} for {target.steps} steps in {minutes:.1f} min")
@@ -171,11 +174,16 @@ def train(name: str, target: Target, out: Path) -> Path:
     from baselines.dqn.distill import Distillation, distill
 
     start = time.perf_counter()
-    student = distill(out / MODEL, Distillation().replace(target.distill), workers=2)
-    save_atomic(student, out / DISTILLED)
+    save_atomic(distill(out / MODEL, Distillation().replace(target.distill)), out / DISTILLED)
     minutes = (time.perf_counter() - start) / 60
     print(f"{name}: distilled the {len(runs)} into one network in {minutes:.1f} min")
-    return out / DISTILLED
+    return model_of(out, target)
+
+
+def model_of(folder: Path, target: Target) -> Path:
+    """The model :func:`train` makes of ``target`` in ``folder`` and ships: the run folder
+    (its ``model.pt``: the run's, or its runs' ensemble), or with ``distill`` the student."""
+    return folder if target.distill is None else folder / DISTILLED
 
 
 def ship(model: Path, name: str) -> None:

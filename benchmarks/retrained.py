@@ -1,13 +1,14 @@
 """Whether retrained models should replace the shipped ones, judged on validation days.
 
 For each target (``benchmarks/learning.py``'s ``TARGETS``) it plays the best rules
-(``collective``, ``eta``), the shipped model ``dqn:NAME`` and the run folder ``RUNS/NAME``
-on the held-out days ``--seeds`` (900-929 by default: apart from the results table's 0-9
-and more days than the 900-902 a run keeps its best networks by), and prints the means
-over the days of the target's metric and of each day's worst wait, then the retrained
-model's day-by-day differences from the shipped one on both, ± their standard errors
-(``egcs evaluate --against``). A retrained model is to replace the shipped one only if
-it is better on both means.
+(``collective``, ``eta``), the shipped model ``dqn:NAME`` and the model ``RUNS/NAME``
+(the run folder, or the student ``RUNS/NAME/distilled.pt`` of a target with
+``distill``) on the held-out days ``--seeds`` (900-929 by default: apart from the
+results table's 0-9 and more days than the 900-902 a run keeps its best networks by),
+and prints the means over the days of the target's metric and of each day's worst wait,
+then the retrained model's day-by-day differences from the shipped one on both, ± their
+standard errors (``egcs evaluate --against``). A retrained model is to replace the
+shipped one only if it is better on both means.
 
     python benchmarks/retrained.py --runs runs/models --targets paper,office_4car
 """
@@ -18,9 +19,10 @@ import argparse
 import platform
 from pathlib import Path
 
-from learning import TARGETS, target_names
+from learning import TARGETS, model_of, target_names
 
 import egcs
+from baselines.dqn.checkpoint import model_file
 from baselines.dqn.config import DQNConfig
 from baselines.evaluate import evaluate, paired, paired_cell, parse_seeds
 from egcs.config import fail
@@ -45,17 +47,17 @@ def main() -> None:
         names = target_names(args.targets)
     except egcs.ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
-    for name in names:
-        if not (Path(args.runs) / name / "model.pt").is_file():
-            parser.exit(
-                2, f"error: {fail('--runs', f'no run folder {name} with a model.pt', args.runs)}\n"
-            )
+    retrained_of = {name: model_of(Path(args.runs) / name, TARGETS[name]) for name in names}
+    for name, model in retrained_of.items():
+        if not model_file(model).is_file():
+            what = f"no run folder {name} with a {model_file(model).name}"
+            parser.exit(2, f"error: {fail('--runs', what, args.runs)}\n")
     seeds = parse_seeds(args.seeds)
     print(
         f"{platform.machine()}, Python {platform.python_version()}, egcs compiled: {egcs.compiled}"
     )
     print(f"days {args.seeds}; means over the days of the target's metric and of the worst wait")
-    retrained_of = {name: f"dqn:{Path(args.runs) / name}" for name in names}
+    retrained_of = {name: f"dqn:{model}" for name, model in retrained_of.items()}
     width = max([36, *map(len, retrained_of.values())])  # the policy column fits every name
     print(f"{'target':26} {'metric':22} {'policy':{width}} {'metric':>10} {'max wait s':>11}")
     for name in names:

@@ -327,13 +327,15 @@ def cmd_distill(args: argparse.Namespace) -> int:
     import time
 
     checkpoint = checkpoints("distill")
-    from baselines.dqn.distill import Distillation, distill
+    from baselines.dqn.distill import AGREE_SEEDS, Distillation, distill
     from baselines.evaluate import parse_seeds
     from baselines.policy import checkpoint_path
 
     out = model_out("distill", args.out)
     how = Distillation().replace(_overrides(args.hp, "--hp"))
-    agree = parse_seeds(args.agree_seeds, "--agree-seeds")
+    agree = (
+        AGREE_SEEDS if args.agree_seeds is None else parse_seeds(args.agree_seeds, "--agree-seeds")
+    )
     if args.workers is not None and args.workers < 1:
         raise fail("--workers", "must be at least 1", args.workers)
     start = time.perf_counter()
@@ -428,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", help="an ensemble: model.pt, run folder or shipped name")
     p.add_argument("--out", required=True, help="model.pt to write, played as dqn:OUT")
     assignments(p, "--hp", "override a setting of baselines.dqn.distill.Distillation")
-    p.add_argument("--agree-seeds", default="30000:30002", help="days to report agreement on")
+    p.add_argument("--agree-seeds", help="days to report agreement on (default: 30000,30001)")
     p.add_argument("--workers", type=int, help="processes playing days (default: one per core)")
     p.set_defaults(run=cmd_distill)
 

@@ -616,12 +616,17 @@ def test_distilling_an_ensemble_puts_its_decisions_into_one_network(tmp_path, ca
         rf"dqn:{re.escape(str(out))}",
         lines[3],
     )
+    capsys.readouterr()
+    assert main(["ensemble", str(out), str(runs[0]), "--out", str(tmp_path / "x.pt")]) == 2
+    assert capsys.readouterr().err == (
+        "error: ensemble: a distilled network; join the runs it was distilled from (got [0, 1])\n"
+    )
     student, ensemble = load_model(out), load_model(joined)
     assert len(student["networks"]) == 1 and "members" not in student
     assert student["distilled_from"] == ensemble["members"]
     how = Distillation(days=2, rounds=1, round_days=1, epochs=4, round_epochs=2)
     assert student["distillation"] == dataclasses.asdict(how)
-    again = distill(joined, how, workers=1, agree_seeds=[30000])["networks"][0]
+    again = distill(joined, how, workers=2, agree_seeds=[30000])["networks"][0]  # 1 above
     assert all(torch.equal(again[k], v) for k, v in student["networks"][0].items())
     env, teacher = teacher_on(joined)
     day = Choices([play((joined, 31_000, None))], teacher.networks[0])
@@ -662,6 +667,10 @@ def test_distill_refuses_what_it_cannot_distil_in_one_line(tmp_path, capsys):
          "--hp kl_weight: must be at least 0 (got -1.0)"),
         ([str(independent), "--hp", "epochs=2.5"], "--hp epochs: must be an int (got 2.5)"),
         ([str(independent), "--workers", "0"], "--workers: must be at least 1 (got 0)"),
+        ([str(independent), "--hp", "kl_weight=.nan"],
+         "--hp kl_weight: must be a finite number (got nan)"),
+        ([str(independent), "--agree-seeds", "-1"],
+         "--agree-seeds: seeds must be at least 0 (got '-1')"),
     ]  # fmt: skip
     capsys.readouterr()
     for args, message in cases:

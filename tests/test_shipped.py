@@ -160,6 +160,8 @@ def test_a_target_of_several_seeds_trains_each_and_writes_their_ensemble(tmp_pat
         for r in runs
     ]
     assert len(joined["networks"]) == 2
+    # with distill, the ensemble its student learns from is in half precision, as shipped
+    assert all(v.dtype == torch.float16 for k, v in joined["networks"][0].items() if halved(k))
     student = load_model(shipped)
     assert student["distilled_from"] == joined["members"] and len(student["networks"]) == 1
     assert student["distillation"] == dataclasses.asdict(Distillation(**how))

@@ -106,6 +106,12 @@ def ensemble(payloads: list[dict[str, Any]]) -> dict[str, Any]:
     ``recorded_hyperparameters``) are one :class:`ConfigError` line."""
     if len(payloads) < 2:
         raise fail("ensemble", "needs two runs or more", len(payloads))
+    for payload in payloads:
+        if "distilled_from" in payload:
+            seeds = [m["seed"] for m in payload["distilled_from"]]
+            raise fail(
+                "ensemble", "a distilled network; join the runs it was distilled from", seeds
+            )
 
     def settings(payload: dict[str, Any]) -> dict[str, Any]:
         hp = recorded_hyperparameters(payload)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -38,6 +39,9 @@ from baselines.dqn.policy import DQNPolicy
 from baselines.evaluate import pool_context
 from baselines.policy import config_for, run_episode
 from egcs.config import fail, load_config
+
+#: The days whose choices the agreement is reported on (training days the rounds do not play).
+AGREE_SEEDS = (30_000, 30_001)
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,9 @@ class Distillation:
                 raise fail(f"--hp {name}", "must be at least 0", getattr(self, name))
         if not self.learning_rate > 0:
             raise fail("--hp learning_rate", "must be above 0", self.learning_rate)
+        for name in ("kl_weight", "learning_rate"):
+            if not math.isfinite(getattr(self, name)):
+                raise fail(f"--hp {name}", "must be a finite number", getattr(self, name))
 
     def replace(self, overrides: dict[str, Any]) -> Distillation:
         """A copy with ``--hp key=value`` overrides, each checked against the field's type
@@ -186,7 +193,7 @@ def distill(
     model: str | Path,
     how: Distillation = Distillation(),
     workers: int | None = None,
-    agree_seeds: Sequence[int] = (30_000, 30_001),
+    agree_seeds: Sequence[int] = AGREE_SEEDS,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """The ``model.pt`` payload of the ensemble at ``model`` distilled into one network
