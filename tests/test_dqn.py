@@ -661,6 +661,8 @@ def test_distill_refuses_what_it_cannot_distil_in_one_line(tmp_path, capsys):
         ([str(independent)], f"distill: needs an ensemble of shared DQNs playing the cars "
                              f"(got {str(independent)!r})"),
         ([str(independent), "--hp", "days=0"], "--hp days: must be at least 1 (got 0)"),
+        ([str(independent), "--hp", "round_days=1001"],
+         "--hp round_days: must be at most 1000 (got 1001)"),
         ([str(independent), "--hp", "dayz=3"],
          "--hp dayz: unknown distillation setting, did you mean 'days'? (got 3)"),
         ([str(independent), "--hp", "kl_weight=-1"],

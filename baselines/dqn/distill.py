@@ -72,6 +72,9 @@ class Distillation:
         for name in ("days", "round_days", "epochs", "round_epochs", "batch_size"):
             if getattr(self, name) < 1:
                 raise fail(f"--hp {name}", "must be at least 1", getattr(self, name))
+        for name in ("days", "round_days"):  # a round's days start 1000 after the last's
+            if getattr(self, name) > 1000:
+                raise fail(f"--hp {name}", "must be at most 1000", getattr(self, name))
         for name in ("rounds", "kl_weight", "first_day"):
             if getattr(self, name) < 0:
                 raise fail(f"--hp {name}", "must be at least 0", getattr(self, name))
@@ -216,6 +219,8 @@ def distill(
         held = choices(agree_seeds)
         data = choices(range(how.first_day, how.first_day + how.days))
         temperature = data.temperature()
+        if not temperature > 0:
+            raise fail("distill", "the ensemble's best two actions tie too often", temperature)
         say(
             f"{len(teacher.members)} networks; on the choices of days {list(agree_seeds)} "
             f"the first decides as the ensemble does at {held.agreement(student):.4f}"
