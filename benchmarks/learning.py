@@ -80,7 +80,13 @@ TARGETS = {
         distill={},
     ),
     "office_4car_buttons": Target(
-        "office_4car", BUTTONS, WAITING, steps=800_000, hp={"hidden": (512, 512)}, seeds=(0, 1, 2)
+        "office_4car",
+        BUTTONS,
+        WAITING,
+        steps=800_000,
+        hp={"hidden": (512, 512)},
+        seeds=(0, 1, 2),
+        distill={"days": 64, "round_days": 16},
     ),
     "crites_barto": Target("crites_barto", hp=SQUARED),
     "crites_barto_independent": Target("crites_barto", algo="independent", hp=SQUARED),
