@@ -1,9 +1,10 @@
 """How the shipped models play against the same networks stored in more precision.
 
 For each target (``benchmarks/learning.py``'s ``TARGETS``) it compares the shipped model
-``dqn:NAME`` (compact: ``baselines.dqn.checkpoint.compact``) with a reference copy of it,
-``REFERENCE/NAME/model.pt`` (a run folder of ``learning.py --train --out REFERENCE``: the
-same networks in float32) or ``REFERENCE/NAME.pt`` (an earlier shipped file), which must
+``dqn:NAME`` (compact: ``baselines.dqn.checkpoint.compact``) with a reference copy of it:
+the model ``learning.py --train --out REFERENCE`` ships from ``REFERENCE/NAME`` (its
+``model.pt``, or ``distilled.pt`` for a target with ``distill``: the same networks in
+float32) or ``REFERENCE/NAME.pt`` (an earlier shipped file), which must
 hold the networks the shipped file compacts (else one error line). It prints
 both files' sizes; on the days ``--agree-seeds``, at every decision with a choice of
 actions in the shipped model's own play, how often the reference would decide otherwise

@@ -47,8 +47,8 @@ def main() -> None:
         names = target_names(args.targets)
     except egcs.ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
-    retrained_of = {name: model_of(Path(args.runs) / name, TARGETS[name]) for name in names}
-    for name, model in retrained_of.items():
+    models = {name: model_of(Path(args.runs) / name, TARGETS[name]) for name in names}
+    for name, model in models.items():
         if not model_file(model).is_file():
             what = f"no run folder {name} with a {model_file(model).name}"
             parser.exit(2, f"error: {fail('--runs', what, args.runs)}\n")
@@ -57,7 +57,7 @@ def main() -> None:
         f"{platform.machine()}, Python {platform.python_version()}, egcs compiled: {egcs.compiled}"
     )
     print(f"days {args.seeds}; means over the days of the target's metric and of the worst wait")
-    retrained_of = {name: f"dqn:{model}" for name, model in retrained_of.items()}
+    retrained_of = {name: f"dqn:{model}" for name, model in models.items()}
     width = max([36, *map(len, retrained_of.values())])  # the policy column fits every name
     print(f"{'target':26} {'metric':22} {'policy':{width}} {'metric':>10} {'max wait s':>11}")
     for name in names:

@@ -58,6 +58,12 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def check_workers(workers: int | None) -> None:
+    """``--workers``: unset (one per core) or at least 1, else one line."""
+    if workers is not None and workers < 1:
+        raise fail("--workers", "must be at least 1", workers)
+
+
 def _play(
     name: str,
     args: argparse.Namespace,
@@ -163,6 +169,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.address and args.backend == "local":
         raise fail("--address", "runs the days on Ray, not with --backend local", args.address)
     backend = args.backend or ("ray" if args.address else "local")
+    check_workers(args.workers)
     if args.against is not None:
         check_against(args.against, policies)
     results, runs = evaluate(
@@ -336,8 +343,7 @@ def cmd_distill(args: argparse.Namespace) -> int:
     agree = (
         AGREE_SEEDS if args.agree_seeds is None else parse_seeds(args.agree_seeds, "--agree-seeds")
     )
-    if args.workers is not None and args.workers < 1:
-        raise fail("--workers", "must be at least 1", args.workers)
+    check_workers(args.workers)
     start = time.perf_counter()
     payload = distill(checkpoint_path(args.model, "model"), how, args.workers, agree, print)
     checkpoint.save_atomic(payload, out)

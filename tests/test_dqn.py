@@ -580,7 +580,7 @@ DISTILL = ["--hp", "days=2", "--hp", "rounds=1", "--hp", "round_days=1", "--hp",
            "--hp", "round_epochs=2", "--agree-seeds", "30000", "--workers", "1"]  # fmt: skip
 
 
-def test_distilling_an_ensemble_puts_its_decisions_into_one_network(tmp_path, capsys):
+def test_distilling_an_ensemble_puts_its_decisions_into_one_network(tmp_path, capsys, monkeypatch):
     """``egcs distill`` fits one network of a member's shape to the ensemble's Q-values at
     its choices: on a day neither played it is closer to them than the ensemble's first
     member is, its file says what it was distilled from and how, it plays as
@@ -640,6 +640,11 @@ def test_distilling_an_ensemble_puts_its_decisions_into_one_network(tmp_path, ca
     args = ["evaluate", *SMALL, "--policies", f"dqn:{out}", "--seeds", "0:1", "--json"]
     assert main([*args, "--workers", "1"]) == 0
     assert json.loads(capsys.readouterr().out)["policies"][f"dqn:{out}"]["mean"]["passengers"] > 0
+    # an ensemble whose best two actions tie too often leaves no temperature: one line
+    monkeypatch.setattr(Choices, "temperature", lambda self: 0.0)
+    assert main(["distill", str(joined), "--out", str(tmp_path / "tie.pt"), *DISTILL]) == 2
+    err = "error: distill: the ensemble's best two actions tie too often (got 0.0)\n"
+    assert capsys.readouterr().err == err and not (tmp_path / "tie.pt").exists()
 
 
 def test_distill_refuses_what_it_cannot_distil_in_one_line(tmp_path, capsys):
@@ -660,17 +665,17 @@ def test_distill_refuses_what_it_cannot_distil_in_one_line(tmp_path, capsys):
                      f"(got {str(run)!r})"),
         ([str(independent)], f"distill: needs an ensemble of shared DQNs playing the cars "
                              f"(got {str(independent)!r})"),
-        ([str(independent), "--hp", "days=0"], "--hp days: must be at least 1 (got 0)"),
+        ([str(independent), "--hp", "days=0"], "--hp days: must be in [1, 1000] (got 0)"),
         ([str(independent), "--hp", "round_days=1001"],
-         "--hp round_days: must be at most 1000 (got 1001)"),
+         "--hp round_days: must be in [1, 1000] (got 1001)"),
         ([str(independent), "--hp", "dayz=3"],
          "--hp dayz: unknown distillation setting, did you mean 'days'? (got 3)"),
         ([str(independent), "--hp", "kl_weight=-1"],
-         "--hp kl_weight: must be at least 0 (got -1.0)"),
+         "--hp kl_weight: must be in [0, inf) (got -1.0)"),
         ([str(independent), "--hp", "epochs=2.5"], "--hp epochs: must be an int (got 2.5)"),
         ([str(independent), "--workers", "0"], "--workers: must be at least 1 (got 0)"),
         ([str(independent), "--hp", "kl_weight=.nan"],
-         "--hp kl_weight: must be a finite number (got nan)"),
+         "--hp kl_weight: must be in [0, inf) (got nan)"),
         ([str(independent), "--agree-seeds", "-1"],
          "--agree-seeds: seeds must be at least 0 (got '-1')"),
     ]  # fmt: skip

@@ -203,6 +203,8 @@ def test_seed_and_window_parsing():
         (["--policies", "naive,smart"], "error: policy: unknown policy"),
         (["--seeds", "4:2"], "error: --seeds: the range holds no seed"),
         (["--seeds", "a:b"], "error: --seeds: must look like 0:10"),
+        (["--seeds=-1:2"], "error: --seeds: seeds must be at least 0 (got '-1:2')"),
+        (["--workers", "0"], "error: --workers: must be at least 1 (got 0)"),
         (["--config", "missing.yaml"], "error: config: no such bundled config or file"),
         (["--set", "car.door_time_s=0"], "error: car.door_time_s: must be a number > 0 (got 0)"),
     ],

@@ -114,6 +114,10 @@ def test_models_shows_an_ensembles_seeds_and_steps(capsys):
             start = f"dqn:{name:<26} {what}"
             assert f"{start}(seeds {seeds}) kept at steps {steps} of " in "\n".join(lines)
     assert ensembles >= 1
+    paper = next(line for line in lines if line.startswith("dqn:paper "))
+    assert (
+        " one network distilled from an ensemble of 5 shared DQNs (seeds 0, 1, 2, 3, 4) " in paper
+    )
 
 
 def test_an_unknown_model_name_is_one_line_naming_the_shipped_ones():

@@ -243,19 +243,25 @@ class DQNConfig:
                 f"looks ahead over a heuristic --hp guide ({heuristics}), with no --hp cars",
                 self.lookahead_s,
             )
-        for name, (low, high, closed) in RANGES.items():
-            value = getattr(self, name)
-            above = value >= low if closed[0] else value > low
-            below = value <= high if closed[1] else value < high
-            if not (above and below):
-                left, right = "[" if closed[0] else "(", "]" if closed[1] else ")"
-                raise fail(f"--hp {name}", f"must be in {left}{low:g}, {high:g}{right}", value)
+        check_ranges(self, RANGES)
         if not self.eval_seeds:
             raise fail("--hp eval_seeds", "must name at least one held-out day", self.eval_seeds)
 
     def replace(self, overrides: dict[str, Any]) -> DQNConfig:
         """A copy with ``--hp key=value`` overrides, each checked against the field's type."""
         return replaced(self, overrides, "hyperparameter")
+
+
+def check_ranges(settings: Any, ranges: dict[str, tuple[float, float, tuple[bool, bool]]]) -> None:
+    """One :class:`ConfigError` line for the first field of ``settings`` outside its range
+    in ``ranges`` (``RANGES``' form; NaN is outside every range)."""
+    for name, (low, high, closed) in ranges.items():
+        value = getattr(settings, name)
+        above = value >= low if closed[0] else value > low
+        below = value <= high if closed[1] else value < high
+        if not (above and below):
+            left, right = "[" if closed[0] else "(", "]" if closed[1] else ")"
+            raise fail(f"--hp {name}", f"must be in {left}{low:g}, {high:g}{right}", value)
 
 
 def replaced(settings: Any, overrides: dict[str, Any], what: str) -> Any:

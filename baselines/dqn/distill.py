@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -33,7 +32,7 @@ import torch
 
 import egcs
 from baselines.dqn.checkpoint import load_model, versions
-from baselines.dqn.config import replaced
+from baselines.dqn.config import INF, check_ranges, replaced
 from baselines.dqn.network import MeanQ, masked_argmax
 from baselines.dqn.policy import DQNPolicy
 from baselines.evaluate import pool_context
@@ -42,6 +41,21 @@ from egcs.config import fail, load_config
 
 #: The days whose choices the agreement is reported on (training days the rounds do not play).
 AGREE_SEEDS = (30_000, 30_001)
+
+
+#: The settings' ranges, as :data:`baselines.dqn.config.RANGES` gives the hyperparameters'
+#: (a round's days start 1000 after the last's, so a stage plays at most 1000).
+DISTILLATION_RANGES = {
+    "days": (1, 1000, (True, True)),
+    "rounds": (0, INF, (True, False)),
+    "round_days": (1, 1000, (True, True)),
+    "epochs": (1, INF, (True, False)),
+    "round_epochs": (1, INF, (True, False)),
+    "kl_weight": (0.0, INF, (True, False)),
+    "learning_rate": (0.0, INF, (False, False)),
+    "batch_size": (1, INF, (True, False)),
+    "first_day": (0, INF, (True, False)),
+}
 
 
 @dataclass(frozen=True)
@@ -69,20 +83,7 @@ class Distillation:
     """The first day played (a training day: evaluation plays 0-9 and 900-929)."""
 
     def __post_init__(self) -> None:
-        for name in ("days", "round_days", "epochs", "round_epochs", "batch_size"):
-            if getattr(self, name) < 1:
-                raise fail(f"--hp {name}", "must be at least 1", getattr(self, name))
-        for name in ("days", "round_days"):  # a round's days start 1000 after the last's
-            if getattr(self, name) > 1000:
-                raise fail(f"--hp {name}", "must be at most 1000", getattr(self, name))
-        for name in ("rounds", "kl_weight", "first_day"):
-            if getattr(self, name) < 0:
-                raise fail(f"--hp {name}", "must be at least 0", getattr(self, name))
-        if not self.learning_rate > 0:
-            raise fail("--hp learning_rate", "must be above 0", self.learning_rate)
-        for name in ("kl_weight", "learning_rate"):
-            if not math.isfinite(getattr(self, name)):
-                raise fail(f"--hp {name}", "must be a finite number", getattr(self, name))
+        check_ranges(self, DISTILLATION_RANGES)
 
     def replace(self, overrides: dict[str, Any]) -> Distillation:
         """A copy with ``--hp key=value`` overrides, each checked against the field's type
