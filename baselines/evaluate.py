@@ -193,6 +193,11 @@ def pool_context() -> multiprocessing.context.BaseContext:
     return context
 
 
+def pool_size(workers: int | None) -> int:
+    """Worker processes to start: ``workers``, or one per core when it is None."""
+    return workers or os.cpu_count() or 1
+
+
 def evaluate(
     config: Config,
     policies: list[str],
@@ -211,7 +216,7 @@ def evaluate(
         check_policy_name(name, config)
     names = [*policies, BASELINE]
     tasks = [Task(config, n, s, keep_trace and s == seeds[0]) for n in names for s in seeds]
-    workers = workers or os.cpu_count() or 1
+    workers = pool_size(workers)
     runs: list[dict[str, Any]]
     if backend == "ray":
         from baselines.rllib import run_tasks_on_ray  # lazy: ray only when asked for

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -35,7 +34,7 @@ from baselines.dqn.checkpoint import load_model, versions
 from baselines.dqn.config import INF, check_ranges, replaced
 from baselines.dqn.network import MeanQ, masked_argmax
 from baselines.dqn.policy import DQNPolicy
-from baselines.evaluate import pool_context
+from baselines.evaluate import pool_context, pool_size
 from baselines.policy import config_for, run_episode
 from egcs.config import fail, load_config
 
@@ -211,7 +210,7 @@ def distill(
     torch.set_num_threads(1)
     teacher = teacher_on(path)[1].networks[0]
     student = copy.deepcopy(teacher.members[0])
-    with ProcessPoolExecutor(workers or os.cpu_count() or 1, mp_context=pool_context()) as pool:
+    with ProcessPoolExecutor(pool_size(workers), mp_context=pool_context()) as pool:
 
         def choices(seeds: Sequence[int], weights: dict | None = None) -> Choices:
             days = pool.map(play, [(path, seed, weights) for seed in seeds])
