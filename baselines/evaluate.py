@@ -194,7 +194,8 @@ def pool_context() -> multiprocessing.context.BaseContext:
 
 
 def pool_size(workers: int | None) -> int:
-    """Worker processes to start: ``workers``, or one per core when it is None."""
+    """Worker processes to start: ``workers``, or one per core when it is unset (None or 0;
+    the command line refuses 0)."""
     return workers or os.cpu_count() or 1
 
 

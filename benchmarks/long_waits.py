@@ -22,13 +22,13 @@ from egcs.metrics import records
 
 
 def long_waits(name: str, config: Config, seeds: list[int], over_s: float) -> list[dict]:
-    """The passengers of days ``seeds`` who waited longer than ``over_s`` seconds (their
-    :func:`egcs.metrics.records` rows, each with its ``day``) under policy ``name``."""
+    """The passengers of days ``seeds`` who waited longer than ``over_s`` seconds under
+    policy ``name`` (their :func:`egcs.metrics.records` rows)."""
     rows = []
     for seed in seeds:
         env = ElevatorEnv(config_for(name, config))
         run_episode(env, make_policy(name, env, seed), seed=seed)
-        rows += [{**r, "day": seed} for r in records(env.sim) if r["wait_s"] > over_s]
+        rows += [r for r in records(env.sim) if r["wait_s"] > over_s]
     return rows
 
 
