@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.policy import check_policy_name, config_for, make_policy, run_episode
+from baselines.policy import check_policy_names, config_for, make_policy, run_episode
 from egcs.config import Config, ConfigError, fail
 from egcs.energy import energy_by_hour
 from egcs.env import ElevatorEnv
@@ -213,8 +213,7 @@ def evaluate(
     (``backend="ray"``) as Ray tasks on local Ray or the cluster at ``address``, with the
     same results either way. Returns the results object (the ``--json`` content) and the
     raw runs per policy (for plots)."""
-    for name in policies:
-        check_policy_name(name, config)
+    check_policy_names(policies, "policies", config)
     names = [*policies, BASELINE]
     tasks = [Task(config, n, s, keep_trace and s == seeds[0]) for n in names for s in seeds]
     workers = pool_size(workers)

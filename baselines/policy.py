@@ -148,6 +148,16 @@ def rllib_folder(name: str) -> Path:
     return Path(name.removeprefix("rllib:"))
 
 
+def check_policy_names(names: Sequence[str], where: str, config: Any = None) -> None:
+    """Raise :class:`ConfigError` unless each of ``names`` is known to :func:`make_policy`
+    (see :func:`check_policy_name`) and none is named twice."""
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"{where}: a policy is named twice (got {', '.join(twice)})")
+    for name in names:  # every name before any day is played
+        check_policy_name(name, config)
+
+
 def check_policy_name(name: str, config: Any = None) -> None:
     """Raise :class:`ConfigError` unless :func:`make_policy` knows ``name``. For
     ``dqn:PATH``, ``dqn:NAME`` or ``rllib:PATH`` the checkpoint must exist and, given a

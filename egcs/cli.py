@@ -116,21 +116,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _policy_names(text: str, flag: str) -> list[str]:
-    """The comma-separated policy names of ``flag`` (at least one)."""
+    """The comma-separated policy names of ``flag``: at least one, none twice, each known."""
+    from baselines.policy import check_policy_names
+
     names = [p.strip() for p in text.split(",") if p.strip()]
     if not names:
         raise ConfigError(f"{flag}: name at least one policy (got {text!r})")
+    check_policy_names(names, flag)
     return names
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from baselines.evaluate import parse_window
-    from baselines.policy import check_policy_name
     from egcs.replay import trace, write_html
 
     names = _policy_names(args.policy, "--policy")
-    for name in names:  # every name before any day is played
-        check_policy_name(name)
     options: dict[str, Any] = {}
     title = f"egcs replay: {args.config}, seed {args.seed}"
     if args.window:

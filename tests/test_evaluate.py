@@ -13,7 +13,14 @@ import pytest
 
 import egcs
 from baselines import make_policy, run_episode
-from baselines.evaluate import PAIRED, format_paired, paired, parse_seeds, parse_window
+from baselines.evaluate import (
+    PAIRED,
+    evaluate,
+    format_paired,
+    paired,
+    parse_seeds,
+    parse_window,
+)
 from egcs.cli import main
 from egcs.config import parse_assignment
 from egcs.replay import traces_in
@@ -187,6 +194,12 @@ def test_against_prints_and_records_the_paired_differences(tmp_path, capsys, mon
     )
 
 
+def test_evaluate_refuses_a_policy_named_twice_before_playing():
+    config = egcs.load_config("paper")
+    with pytest.raises(egcs.ConfigError, match=r"^policies: a policy is named twice \(got eta\)$"):
+        evaluate(config, ["eta", "naive", "eta"], [0], workers=1, progress=False)
+
+
 def test_seed_and_window_parsing():
     assert parse_seeds("0:10") == list(range(10))
     assert parse_seeds("3,5,8") == [3, 5, 8]
@@ -201,6 +214,7 @@ def test_seed_and_window_parsing():
     "args, message",
     [
         (["--policies", "naive,smart"], "error: policy: unknown policy"),
+        (["--policies", "eta,naive,eta"], "error: --policies: a policy is named twice (got eta)"),
         (["--seeds", "4:2"], "error: --seeds: the range holds no seed"),
         (["--seeds", "a:b"], "error: --seeds: must look like 0:10"),
         (["--seeds=-1:2"], "error: --seeds: seeds must be at least 0 (got '-1:2')"),
