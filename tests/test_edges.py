@@ -55,6 +55,28 @@ def test_a_day_that_starts_late_keeps_the_reward_identity():
     assert m["system_person_s"] == pytest.approx(m["sum_total_s"], rel=1e-12)
 
 
+def test_a_window_served_early_ends_by_truncation_not_termination():
+    """Its one passenger is delivered 550 s before the window ends: more would come in
+    the real day, so the cars idle on to the window's end, and the episode truncates."""
+    env = egcs.parallel_env("paper")
+    rider = Passengers.from_columns([27000.0], [1], [5], [75.0])
+    window = {"passengers": rider, "start_s": 27000, "end_s": 27600}
+    obs, infos = env.reset(seed=0, options=window)
+    policy = make_policy("naive", env, seed=0)
+    served_s, total_return = None, 0.0
+    while env.agents:
+        obs, rewards, terms, truncs, infos = env.step(policy.act(obs, infos))
+        total_return += rewards["car_0"]
+        assert not terms["car_0"]
+        if served_s is None and env.metrics()["delivered"] == 1:
+            served_s = infos["car_0"]["time_s"]
+    assert served_s == 27050.0
+    assert truncs["car_0"] and infos["car_0"]["time_s"] == 27600.0
+    m = env.metrics()
+    assert (m["passengers"], m["delivered"], m["sum_total_s"]) == (1, 1, 35.0)
+    assert total_return == -35.0
+
+
 def test_the_same_day_cut_to_a_window_by_reset_options():
     env = egcs.parallel_env("paper")
     env.reset(seed=3)
