@@ -73,17 +73,20 @@ wheel-check: install
 	assert sorted(s()) == sorted('$(MODELS)'.split()) and set(c()) <= set(s()), (s(), c()); \
 	print('wheel-check: shipped models', *s())"
 
-# The main job: train a shared DQN briefly on the paper's building, then compare it on
-# ten held-out days with the heuristics and the base-line/n threshold.
+# The main job: train a shared DQN briefly on the four-car office, then compare it on ten
+# held-out days with the heuristics, the shipped model and the base-line/n threshold.
 RUN_DIR ?= runs/make-run
-RUN_STEPS ?= 300000
-# the shipped paper model's discount and observation (benchmarks/learning.py TARGETS["paper"])
-RUN_HP ?= --hp gamma=0.995 --hp observation=group_lean
+RUN_STEPS ?= 150000
+# the shipped office_4car runs' settings (benchmarks/learning.py TARGETS), but with the
+# gradient steps beside the stepping, on both cores (DQNConfig.overlap)
+RUN_ARGS ?= --set env.reward=waiting --hp observation=group_lean --hp "hidden=[512, 512]" \
+	--hp tail_s=60
 
 run: install
-	$(BIN)/egcs train --config paper --algo shared --steps $(RUN_STEPS) --out $(RUN_DIR) $(RUN_HP)
-	$(BIN)/egcs evaluate --config paper --policies naive,collective,eta,dqn:$(RUN_DIR),dqn:paper \
-		--seeds 0:10
+	$(BIN)/egcs train --config office_4car --algo shared --steps $(RUN_STEPS) --out $(RUN_DIR) \
+		$(RUN_ARGS)
+	$(BIN)/egcs evaluate --config office_4car --seeds 0:10 --against eta \
+		--policies naive,collective,eta,dqn:$(RUN_DIR),dqn:office_4car
 
 bench: install compiled
 	$(BIN)/python benchmarks/bench_sim.py --compiled $(VENV_COMPILED)/bin/python

@@ -55,8 +55,9 @@ class Target:
 #: ride; the constraints make sure that whoever boards is delivered. ``crites_barto``
 #: trains on its native squared waits (Crites & Barto's own objective).
 #: The shipped models were trained with the gradient steps in the trainer's process, which
-#: draws each batch after the step (``DQNConfig.overlap``); keeping that order keeps
-#: ``make models`` reproducing them bit for bit.
+#: draws each batch after the step (``DQNConfig.overlap``); keeping that order is needed
+#: for ``make models`` to retrain them bit for bit, though not enough: torch's kernels for
+#: the processor count too (README, Results on held-out days).
 #: They were also all trained on ``group_lean``, the observation from before ``group``
 #: held all that the heuristics read (a target retrained on ``group`` says so in its hp).
 AS_SHIPPED = {"overlap": False, "observation": "group_lean"}
