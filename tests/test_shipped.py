@@ -73,6 +73,15 @@ def test_a_shipped_model_runs_from_the_command_line(capsys):
     assert metrics["delivered"] == metrics["passengers"] > 0
 
 
+def test_a_shipped_model_is_evaluated_from_the_command_line(capsys):
+    args = ["--config", "paper", "--policies", "naive,dqn:paper", "--seeds", "0:1"]
+    assert main(["evaluate", *args, "--workers", "1", "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    learned, naive = (results["policies"][n]["per_seed"][0] for n in ("dqn:paper", "naive"))
+    assert learned["delivered"] == learned["passengers"] == naive["passengers"] > 0
+    assert learned["mean_total_s"] < naive["mean_total_s"]
+
+
 def test_commands_that_read_shipped_models_do_not_import_the_trainer(tmp_path):
     """``dqn:NAME``, ``egcs models`` and ``egcs ensemble`` (which compares the runs'
     ``recorded_hyperparameters``, here of two buildings) read checkpoints through
