@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -189,6 +190,20 @@ def draw_all(
     ]
 
 
+def curve_frame(values: list[float], reference: dict[str, float]) -> tuple[float, float] | None:
+    """The y-range of a learning curve: from just below its lowest value (learner's or
+    heuristic's) to just above its highest, so that a gap of a few per cent shows, but
+    never above twice the best heuristic, so that early, hopeless evaluations run off the
+    top. None when nothing is finite."""
+    finite = [v for v in [*values, *reference.values()] if np.isfinite(v)]
+    if not finite:
+        return None
+    rules = [v for v in reference.values() if np.isfinite(v)]
+    low, high = min(finite), min(max(finite), 2.0 * min(rules, default=math.inf))
+    pad = 0.1 * (high - low) or 0.05 * abs(high) or 1.0
+    return max(0.0, low - pad), high + pad
+
+
 def learning_curve(
     log: list[dict], metric: str, reference: dict[str, float], title: str, path: Path
 ) -> Path:
@@ -203,9 +218,9 @@ def learning_curve(
         ax.axvline(best[-1], color="0.7", linestyle=":", label="kept checkpoint")
     for k, (name, value) in enumerate(reference.items()):
         ax.axhline(value, color=f"C{k}", linestyle="--", label=f"{name} ({value:.1f})")
-    finite = [v for v in [*values, *reference.values()] if np.isfinite(v)]
-    if finite:  # frame the strongest heuristic; early, hopeless evaluations run off the top
-        ax.set_ylim(0, 2.0 * min(reference.values(), default=min(finite)))
+    frame = curve_frame(values, reference)
+    if frame is not None:
+        ax.set_ylim(*frame)
     ax.set_xlabel("building steps")
     ax.set_ylabel(f"{metric} on the held-out days")
     ax.set_title(title)

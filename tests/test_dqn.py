@@ -20,6 +20,7 @@ from baselines.dqn.network import QNetwork, td_targets, td_update
 from baselines.dqn.replay import PRIORITY_FLOOR, ReplayBuffer
 from baselines.dqn.smdp import Transition, TransitionBuilder
 from baselines.dqn.train import PARTS
+from baselines.plots import curve_frame
 from egcs.cli import main
 
 INF = float("inf")
@@ -279,6 +280,17 @@ def test_the_networks_kept_are_scored_by_the_metric_and_the_weighted_worst_waits
     run.reference = {"naive": 1.0}  # the heuristics' days are not played here
     assert run.evaluate() == score
     assert (run.last_eval, run.last_worst) == (105.0, 250.0)
+
+
+def test_a_learning_curve_frames_a_gap_of_a_few_per_cent():
+    rules = {"naive": 74.0, "collective": 76.0, "eta": 70.0}
+    # office-like: the learner crosses eta by about 1 %; the frame spans 69..76, padded
+    low, high = curve_frame([72.0, 70.5, 69.0], rules)
+    assert (low, high) == (pytest.approx(68.3), pytest.approx(76.7))
+    # an early, hopeless evaluation runs off the top: at most twice the best rule, 140
+    assert curve_frame([2000.0, 69.0], rules) == (pytest.approx(61.9), pytest.approx(147.1))
+    assert curve_frame([float("nan")], {}) is None
+    assert curve_frame([50.0], {}) == (pytest.approx(47.5), pytest.approx(52.5))
 
 
 @pytest.mark.parametrize("algo", ["shared", "independent"])
