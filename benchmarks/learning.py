@@ -99,7 +99,11 @@ TARGETS = {
         seeds=(0, 1, 2, 3, 4),
         distill={"days": 128, "rounds": 3, "round_days": 32},
     ),
-    "up_peak_dcs": Target("up_peak_dcs", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
+    "up_peak_dcs": Target(
+        "up_peak_dcs",
+        training=WAITING,
+        hp={"eval_metric": "mean_wait_s", "park_when_covered": True, "hidden": (512, 512)},
+    ),
     "heavy_day": Target("heavy_day", training=WAITING, hp={"eval_metric": "mean_wait_s"}),
 }
 

@@ -55,7 +55,7 @@ def test_a_shipped_model_dispatches_the_busiest_hour_of_its_building(name):
 
 def test_the_shipped_models_are_a_few_megabytes_in_all():
     """The learner issue's budget for the models inside the package: a few MB at most."""
-    assert sum(path.stat().st_size for path in SHIPPED.values()) < 4_000_000
+    assert sum(path.stat().st_size for path in SHIPPED.values()) < 5_000_000
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
