@@ -192,9 +192,9 @@ def draw_all(
 
 def curve_frame(values: list[float], reference: dict[str, float]) -> tuple[float, float] | None:
     """The y-range of a learning curve: from just below its lowest value (learner's or
-    heuristic's) to just above its highest, so that a gap of a few per cent shows, but
-    never above twice the best heuristic, so that early, hopeless evaluations run off the
-    top. None when nothing is finite."""
+    heuristic's) to just above its highest, so that a gap of a few per cent shows, the
+    highest counted at most as twice the best heuristic, so that early, hopeless
+    evaluations run off the top. None when nothing is finite."""
     finite = [v for v in [*values, *reference.values()] if np.isfinite(v)]
     if not finite:
         return None

@@ -9,7 +9,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from egcs.assign import DISPATCHER, etd
-from egcs.config import Config, ConfigError
+from egcs.config import Config, ConfigError, fail
 from egcs.env import ElevatorEnv
 
 Observations = dict[str, dict[str, np.ndarray]]
@@ -153,7 +153,7 @@ def check_policy_names(names: Sequence[str], where: str, config: Any = None) -> 
     (see :func:`check_policy_name`) and none is named twice."""
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
-        raise ConfigError(f"{where}: a policy is named twice (got {', '.join(twice)})")
+        raise fail(where, "a policy is named twice", ",".join(twice))
     for name in names:  # every name before any day is played
         check_policy_name(name, config)
 

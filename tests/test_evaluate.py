@@ -194,9 +194,10 @@ def test_against_prints_and_records_the_paired_differences(tmp_path, capsys, mon
     )
 
 
-def test_evaluate_refuses_a_policy_named_twice_before_playing():
+def test_evaluate_refuses_a_policy_named_twice():
     config = egcs.load_config("paper")
-    with pytest.raises(egcs.ConfigError, match=r"^policies: a policy is named twice \(got eta\)$"):
+    refused = r"^policies: a policy is named twice \(got 'eta'\)$"
+    with pytest.raises(egcs.ConfigError, match=refused):
         evaluate(config, ["eta", "naive", "eta"], [0], workers=1, progress=False)
 
 
@@ -214,7 +215,7 @@ def test_seed_and_window_parsing():
     "args, message",
     [
         (["--policies", "naive,smart"], "error: policy: unknown policy"),
-        (["--policies", "eta,naive,eta"], "error: --policies: a policy is named twice (got eta)"),
+        (["--policies", "eta,naive,eta"], "error: --policies: a policy is named twice (got 'eta')"),
         (["--seeds", "4:2"], "error: --seeds: the range holds no seed"),
         (["--seeds", "a:b"], "error: --seeds: must look like 0:10"),
         (["--seeds=-1:2"], "error: --seeds: seeds must be at least 0 (got '-1:2')"),

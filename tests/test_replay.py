@@ -247,7 +247,7 @@ def test_replay_command_side_by_side_and_windowed(tmp_path):
     [
         (["--policy", ","], "error: --policy: name at least one policy (got ',')"),
         (["--policy", "naive,nope"], "error: policy: unknown policy"),
-        (["--policy", "eta,eta"], "error: --policy: a policy is named twice (got eta)"),
+        (["--policy", "eta,eta"], "error: --policy: a policy is named twice (got 'eta')"),
         (["--window", "9-10"], "error: --window: must look like 08:30-09:30 (got '9-10')"),
         (["--out", "/nonexistent/dir/x.html"], "error: --out: cannot write file"),
     ],
