@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -199,7 +198,7 @@ def curve_frame(values: list[float], reference: dict[str, float]) -> tuple[float
     if not finite:
         return None
     rules = [v for v in reference.values() if np.isfinite(v)]
-    low, high = min(finite), min(max(finite), 2.0 * min(rules, default=math.inf))
+    low, high = min(finite), min(max(finite), 2.0 * min(rules, default=np.inf))
     pad = 0.1 * (high - low) or 0.05 * abs(high) or 1.0
     return max(0.0, low - pad), high + pad
 

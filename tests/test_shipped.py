@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
+import shlex
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -22,7 +25,7 @@ from baselines.policy import (
     shipped_models,
 )
 from egcs.cli import main
-from egcs.config import ConfigError, bundled_configs, load_config
+from egcs.config import ConfigError, bundled_configs, load_config, parse_assignment
 from egcs.env import ElevatorEnv
 
 SHIPPED = shipped_models()
@@ -137,8 +140,6 @@ def test_an_unknown_model_name_is_one_line_naming_the_shipped_ones():
 def learning_module():
     """``benchmarks/learning.py``, imported (it is a script, not a package module)."""
     import importlib.util
-    import sys
-    from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "learning.py"
     spec = importlib.util.spec_from_file_location("learning", path)
@@ -190,7 +191,6 @@ def test_a_checkpoint_records_the_processor_it_was_trained_on():
     ``versions`` names both (``x86_64 AVX2, AMD EPYC``); the model name is
     ``/proc/cpuinfo``'s where Linux has one."""
     import platform
-    from pathlib import Path
 
     from baselines.dqn.checkpoint import cpu_model
 
@@ -253,3 +253,23 @@ def test_make_models_trains_each_shipped_model_with_its_recorded_settings():
         expected = dataclasses.asdict(hp)
         assert recorded_hyperparameters(payload) == expected, name
         assert target.rival in REFERENCE_POLICIES, name  # what learning.py pairs it with
+
+
+def test_make_run_trains_with_the_office_models_settings_but_overlapping():
+    """``make run``'s ``RUN_ARGS`` are ``TARGETS["office_4car"]``'s training overrides and
+    hyperparameters (what its README paragraph says), but for ``overlap`` (both cores)."""
+    from baselines.dqn.config import DQNConfig
+
+    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    assert "egcs train --config office_4car" in makefile
+    text = re.search(r"^RUN_ARGS \?= ((?:.*\\\n)*.*)$", makefile, re.M).group(1)
+    words = shlex.split(text.replace("\\\n", " "))
+    pairs = [parse_assignment(value) for value in words[1::2]]
+    assert set(words[::2]) == {"--set", "--hp"}
+    sets = {k: v for flag, (k, v) in zip(words[::2], pairs, strict=True) if flag == "--set"}
+    hps = {k: v for flag, (k, v) in zip(words[::2], pairs, strict=True) if flag == "--hp"}
+    learning = learning_module()
+    target = learning.TARGETS["office_4car"]
+    assert sets == {**target.settings, **target.training}
+    shipped = DQNConfig().replace({**learning.AS_SHIPPED, **target.hp})
+    assert DQNConfig().replace(hps) == shipped.replace({"overlap": True})
